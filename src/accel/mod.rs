@@ -1,0 +1,110 @@
+//! Ray queries: the one trait every integrator uses, and the backends behind it.
+//!
+//! In the spirit of pbrt's `Primitive`, a backend has three required methods: build it
+//! from a scene's primitives, find the closest hit, and answer an occlusion query.
+//! Batched queries are provided methods with scalar defaults, so packet or stream
+//! traversal (`rtcIntersect8/16`) can be added later without touching integrators.
+
+pub mod brute;
+pub mod embree;
+pub mod obvhs;
+pub mod shapes;
+
+pub use crate::scene::Hit;
+
+use crate::math::Ray;
+use crate::scene::Scene;
+use std::fmt;
+use std::str::FromStr;
+
+/// Why a backend could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum AccelError {
+    /// The Embree device reported an error.
+    #[error("embree: {0}")]
+    Embree(String),
+    /// The scene is not something the backend can represent.
+    #[error("cannot build the acceleration structure: {0}")]
+    Unsupported(String),
+}
+
+/// A ray-query backend over one scene.
+///
+/// Rays that are not [`Ray::is_valid`] (NaN or zero direction, empty interval) miss and
+/// are never occluded.
+pub trait Accel: Send + Sync {
+    /// Builds the backend over `scene.shapes` (geometry id = index in that list).
+    fn build(scene: &Scene) -> Result<Self, AccelError>
+    where
+        Self: Sized;
+
+    /// The closest hit with `t` in `[ray.tmin, ray.tmax)`.
+    fn intersect(&self, ray: &Ray) -> Option<Hit>;
+
+    /// True when anything is hit with `t` in `[ray.tmin, ray.tmax)`.
+    fn occluded(&self, ray: &Ray) -> bool;
+
+    /// Closest hits for a batch of rays (`hits.len() == rays.len()`).
+    fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        for (r, h) in rays.iter().zip(hits.iter_mut()) {
+            *h = self.intersect(r);
+        }
+    }
+
+    /// Occlusion for a batch of rays (`out.len() == rays.len()`).
+    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
+        for (r, o) in rays.iter().zip(out.iter_mut()) {
+            *o = self.occluded(r);
+        }
+    }
+}
+
+/// The backends selectable at run time (`--backend`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum BackendKind {
+    /// Intel Embree through `embree-sys`.
+    Embree,
+    /// The pure-Rust obvhs CWBVH.
+    Obvhs,
+    /// A loop over all primitives: the reference for tests.
+    Brute,
+}
+
+impl BackendKind {
+    /// Every backend, in display order.
+    pub const ALL: [BackendKind; 3] = [BackendKind::Embree, BackendKind::Obvhs, BackendKind::Brute];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Embree => "embree",
+            BackendKind::Obvhs => "obvhs",
+            BackendKind::Brute => "brute",
+        }
+    }
+}
+
+impl fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for BackendKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        BackendKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown backend '{s}' (expected embree, obvhs or brute)"))
+    }
+}
+
+/// Builds the backend `kind` over `scene`.
+pub fn build(kind: BackendKind, scene: &Scene) -> Result<Box<dyn Accel>, AccelError> {
+    Ok(match kind {
+        BackendKind::Embree => Box::new(embree::EmbreeAccel::build(scene)?),
+        BackendKind::Obvhs => Box::new(obvhs::ObvhsAccel::build(scene)?),
+        BackendKind::Brute => Box::new(brute::BruteAccel::build(scene)?),
+    })
+}

@@ -1,0 +1,169 @@
+//! Small geometric vocabulary shared by every module: glam re-exports, [`Ray`],
+//! an orthonormal [`Frame`] and a robust ray-origin offset.
+
+pub use glam::{Quat, Vec2, Vec3};
+
+/// A ray `origin + t·dir`, valid for `t` in `[tmin, tmax)`.
+///
+/// `dir` need not be normalised; `t` is measured in units of `dir`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub origin: Vec3,
+    pub dir: Vec3,
+    pub tmin: f32,
+    pub tmax: f32,
+}
+
+impl Ray {
+    /// A ray over `[0, ∞)`.
+    pub fn new(origin: Vec3, dir: Vec3) -> Self {
+        Ray {
+            origin,
+            dir,
+            tmin: 0.0,
+            tmax: f32::INFINITY,
+        }
+    }
+
+    /// A ray over `[tmin, tmax)`.
+    pub fn segment(origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Self {
+        Ray {
+            origin,
+            dir,
+            tmin,
+            tmax,
+        }
+    }
+
+    /// The point at parameter `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.origin + t * self.dir
+    }
+
+    /// True when the ray can be traced: finite origin, finite non-zero direction and a
+    /// non-empty interval. Backends return "no hit" for any other ray.
+    #[inline]
+    pub fn is_valid(&self) -> bool {
+        self.origin.is_finite()
+            && self.dir.is_finite()
+            && self.dir.length_squared() > 0.0
+            && !self.tmin.is_nan()
+            && !self.tmax.is_nan()
+            && self.tmin < self.tmax
+    }
+}
+
+/// An orthonormal basis whose `z` axis is a given unit vector.
+#[derive(Clone, Copy, Debug)]
+pub struct Frame {
+    pub x: Vec3,
+    pub y: Vec3,
+    pub z: Vec3,
+}
+
+impl Frame {
+    /// Builds a frame around the unit vector `n` (Duff et al., "Building an Orthonormal
+    /// Basis, Revisited", 2017: branchless and continuous except at one sign flip).
+    pub fn from_z(n: Vec3) -> Self {
+        let sign = 1.0f32.copysign(n.z);
+        let a = -1.0 / (sign + n.z);
+        let b = n.x * n.y * a;
+        let x = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
+        let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
+        Frame { x, y, z: n }
+    }
+
+    /// Local coordinates → world.
+    #[inline]
+    pub fn to_world(&self, v: Vec3) -> Vec3 {
+        v.x * self.x + v.y * self.y + v.z * self.z
+    }
+
+    /// World → local coordinates.
+    #[inline]
+    pub fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.x), v.dot(self.y), v.dot(self.z))
+    }
+}
+
+/// Moves `p` off the surface with geometric normal `n` (unit, pointing to the side the
+/// new ray leaves from), robustly at any coordinate scale.
+///
+/// This is Wächter and Binder's method ("A Fast and Robust Method for Avoiding
+/// Self-Intersection", Ray Tracing Gems, ch. 6): near the origin it adds a small fixed
+/// offset, elsewhere it moves each coordinate a fixed number of ULPs, so the offset grows
+/// with the floating-point spacing of the coordinates instead of being a bare epsilon.
+pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let of_i = [
+        (INT_SCALE * n.x) as i32,
+        (INT_SCALE * n.y) as i32,
+        (INT_SCALE * n.z) as i32,
+    ];
+    let bump = |c: f32, o: i32| -> f32 {
+        let bits = c.to_bits() as i32;
+        let moved = if c < 0.0 {
+            bits.wrapping_sub(o)
+        } else {
+            bits.wrapping_add(o)
+        };
+        f32::from_bits(moved as u32)
+    };
+    let p_i = Vec3::new(bump(p.x, of_i[0]), bump(p.y, of_i[1]), bump(p.z, of_i[2]));
+    Vec3::new(
+        if p.x.abs() < ORIGIN {
+            p.x + FLOAT_SCALE * n.x
+        } else {
+            p_i.x
+        },
+        if p.y.abs() < ORIGIN {
+            p.y + FLOAT_SCALE * n.y
+        } else {
+            p_i.y
+        },
+        if p.z.abs() < ORIGIN {
+            p.z + FLOAT_SCALE * n.z
+        } else {
+            p_i.z
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_is_orthonormal() {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.5, 0.8).normalize(),
+        ] {
+            let f = Frame::from_z(n);
+            assert!((f.x.length() - 1.0).abs() < 1e-5);
+            assert!((f.y.length() - 1.0).abs() < 1e-5);
+            assert!(f.x.dot(f.y).abs() < 1e-5 && f.x.dot(f.z).abs() < 1e-5);
+            assert!((f.x.cross(f.y) - f.z).length() < 1e-5);
+            let v = Vec3::new(0.1, 0.2, 0.3);
+            assert!((f.to_local(f.to_world(v)) - v).length() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn offset_moves_to_the_normal_side_at_every_scale() {
+        for scale in [1e-3f32, 1.0, 1e3, 1e6] {
+            let p = Vec3::new(1.0, -2.0, 3.0) * scale;
+            let n = Vec3::new(0.0, 0.0, 1.0);
+            let q = offset_ray_origin(p, n);
+            assert!(q.z > p.z, "scale {scale}");
+            assert_eq!(q.x, p.x);
+            let q = offset_ray_origin(p, -n);
+            assert!(q.z < p.z, "scale {scale}");
+        }
+    }
+}

@@ -1,0 +1,148 @@
+//! The scene model: primitives, materials, sphere lights and the camera, and the one
+//! backend-independent step that turns a backend's [`Hit`] into a shading point.
+//!
+//! `scene/` knows no backend: backends (`accel/`) build from [`Scene::shapes`] and report
+//! hits in the vocabulary defined here.
+
+mod shape;
+
+pub use shape::{Cylinder, CylinderPart, Mesh, Shape, Sphere};
+
+use crate::camera::Camera;
+use crate::material::Material;
+use crate::math::{Ray, Vec3};
+
+/// A closest hit as a backend reports it ("preliminary" hit in Mitsuba's terms).
+///
+/// * `geom` indexes [`Scene::shapes`].
+/// * `prim` is the triangle index for meshes, 0 for spheres, and the
+///   [`CylinderPart`] (`as u32`) for cylinders.
+/// * `u, v` are the barycentrics of vertices 1 and 2 for triangles, 0 otherwise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub geom: u32,
+    pub prim: u32,
+    pub u: f32,
+    pub v: f32,
+}
+
+/// A sphere light: the shape index and what sampling needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphereLight {
+    /// Index into [`Scene::shapes`].
+    pub shape: u32,
+    pub center: Vec3,
+    pub radius: f32,
+    /// Emitted radiance (the `.scn` file's `light r g b`).
+    pub radiance: Vec3,
+}
+
+/// A loaded scene, ready to be handed to a backend.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    pub camera: Camera,
+    pub materials: Vec<Material>,
+    /// Every primitive; its index is the geometry id backends report.
+    pub shapes: Vec<Shape>,
+    /// The emissive spheres, sampled by next-event estimation.
+    pub lights: Vec<SphereLight>,
+}
+
+/// Shading data at a hit point.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    /// The hit position.
+    pub p: Vec3,
+    /// Unit geometric normal, flipped to face the incoming ray.
+    pub ng: Vec3,
+    /// Unit shading normal (interpolated vertex normal for smooth meshes), in the same
+    /// hemisphere as `ng`.
+    pub ns: Vec3,
+    /// Index into [`Scene::materials`].
+    pub material: u32,
+    /// Index into [`Scene::shapes`].
+    pub geom: u32,
+}
+
+impl Scene {
+    /// Number of triangles over all meshes.
+    pub fn triangle_count(&self) -> usize {
+        self.shapes
+            .iter()
+            .map(|s| match s {
+                Shape::Mesh(m) => m.triangles.len(),
+                _ => 0,
+            })
+            .sum()
+    }
+
+    /// The material of a shape.
+    pub fn material_of(&self, geom: u32) -> &Material {
+        &self.materials[self.shapes[geom as usize].material() as usize]
+    }
+
+    /// Turns a backend's hit into shading data: position, normals, material.
+    pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
+        let shape = &self.shapes[hit.geom as usize];
+        let (p, ng, ns) = match shape {
+            Shape::Sphere(s) => {
+                let n = (ray.at(hit.t) - s.center).normalize();
+                // Re-project onto the sphere: the offset origin then starts exactly at the surface.
+                (s.center + n * s.radius, n, n)
+            }
+            Shape::Cylinder(c) => {
+                let p = ray.at(hit.t);
+                let n = c.normal_at(p, CylinderPart::from_u32(hit.prim));
+                (p, n, n)
+            }
+            Shape::Mesh(m) => {
+                let [i0, i1, i2] = m.triangles[hit.prim as usize];
+                let (a, b, c) = (
+                    m.positions[i0 as usize],
+                    m.positions[i1 as usize],
+                    m.positions[i2 as usize],
+                );
+                let w = 1.0 - hit.u - hit.v;
+                let p = w * a + hit.u * b + hit.v * c;
+                let ng = (b - a).cross(c - a).normalize();
+                let ns = if m.normals.is_empty() {
+                    ng
+                } else {
+                    let n = w * m.normals[i0 as usize]
+                        + hit.u * m.normals[i1 as usize]
+                        + hit.v * m.normals[i2 as usize];
+                    let n = n.normalize_or_zero();
+                    if n == Vec3::ZERO { ng } else { n }
+                };
+                (p, ng, ns)
+            }
+        };
+        // Face the incoming ray; keep the shading normal in the same hemisphere.
+        let ng = if ng.dot(ray.dir) > 0.0 { -ng } else { ng };
+        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        SurfacePoint {
+            p,
+            ng,
+            ns,
+            material: shape.material(),
+            geom: hit.geom,
+        }
+    }
+
+    /// Axis-aligned bounds of everything in the scene, as (min, max).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        let mut lo = Vec3::splat(f32::INFINITY);
+        let mut hi = Vec3::splat(f32::NEG_INFINITY);
+        for s in &self.shapes {
+            let (a, b) = s.bounds();
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (lo, hi)
+    }
+}
