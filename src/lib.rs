@@ -7,6 +7,11 @@
 
 pub mod accel;
 pub mod camera;
+pub mod light;
 pub mod material;
 pub mod math;
+pub mod sampler;
 pub mod scene;
+
+#[cfg(test)]
+mod chi2;

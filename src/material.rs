@@ -110,3 +110,40 @@ pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
     let phi = 2.0 * PI * u.y;
     Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chi2;
+
+    #[test]
+    fn cosine_sampling_matches_its_pdf_chi2() {
+        let n = Vec3::new(0.2, -0.4, 0.9).normalize();
+        let brdf = Lambertian { kd: Vec3::ONE };
+        chi2::assert_direction_density(
+            |u| brdf.sample(n, n, u),
+            |w| brdf.pdf(n, n, w),
+            n,
+            std::f64::consts::FRAC_PI_2,
+            "cosine hemisphere",
+        );
+    }
+
+    #[test]
+    fn lambertian_is_energy_conserving() {
+        // ∫ f cos dω = Kd: with cosine sampling every sample's weight f·cos/pdf is exactly Kd.
+        let n = Vec3::Z;
+        let brdf = Lambertian {
+            kd: Vec3::splat(0.7),
+        };
+        let mut s = crate::sampler::Sampler::new(3, 0, 0);
+        for _ in 0..1000 {
+            let wi = brdf.sample(n, n, s.next_2d());
+            let pdf = brdf.pdf(n, n, wi);
+            if pdf > 0.0 {
+                let w = brdf.eval(n, n, wi) * n.dot(wi) / pdf;
+                assert!((w - Vec3::splat(0.7)).abs().max_element() < 1e-4);
+            }
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! A χ² goodness-of-fit test for direction sampling routines (test-only).
+//!
+//! Directions are binned on a (θ, φ) grid around an axis; each bin's expected count is
+//! the density integrated over the bin (midpoint rule on a finer sub-grid). Bins with a
+//! small expectation are pooled (Cochran's rule: expected ≥ 5), and the statistic is
+//! compared with the χ² quantile for significance 1e-4 (Wilson–Hilferty approximation),
+//! as pbrt's and Mitsuba's sampling tests do.
+
+use crate::math::{Frame, Vec2, Vec3};
+use crate::sampler::Sampler;
+use std::f64::consts::PI;
+
+const THETA_BINS: usize = 20;
+const PHI_BINS: usize = 40;
+const SAMPLES: usize = 400_000;
+
+/// Asserts that `sample` (uniform numbers → unit direction) draws directions with the
+/// solid-angle density `pdf`, binned on `θ ∈ [0, theta_max]` around `axis` (the support
+/// of the density must lie inside that range; samples outside it fail the test).
+pub fn assert_direction_density(
+    sample: impl Fn(Vec2) -> Vec3,
+    pdf: impl Fn(Vec3) -> f32,
+    axis: Vec3,
+    theta_max: f64,
+    what: &str,
+) {
+    let frame = Frame::from_z(axis);
+    let mut observed = vec![0f64; THETA_BINS * PHI_BINS];
+    let mut s = Sampler::new(0x5eed, 0, 0);
+    for _ in 0..SAMPLES {
+        let w = frame.to_local(sample(s.next_2d()));
+        let theta = (w.z.clamp(-1.0, 1.0) as f64).acos();
+        let phi = (w.y as f64).atan2(w.x as f64).rem_euclid(2.0 * PI);
+        assert!(
+            theta <= theta_max * (1.0 + 1e-4),
+            "{what}: sample at θ = {theta} beyond {theta_max}"
+        );
+        let i = ((theta / theta_max * THETA_BINS as f64) as usize).min(THETA_BINS - 1);
+        let j = ((phi / (2.0 * PI) * PHI_BINS as f64) as usize).min(PHI_BINS - 1);
+        observed[i * PHI_BINS + j] += 1.0;
+    }
+    let mut expected = vec![0f64; THETA_BINS * PHI_BINS];
+    const SUB: usize = 16;
+    for i in 0..THETA_BINS {
+        for j in 0..PHI_BINS {
+            let mut sum = 0.0;
+            for a in 0..SUB {
+                for b in 0..SUB {
+                    let dt = theta_max / THETA_BINS as f64 / SUB as f64;
+                    let dp = 2.0 * PI / PHI_BINS as f64 / SUB as f64;
+                    let t = (i * SUB + a) as f64 * dt + 0.5 * dt;
+                    let p = (j * SUB + b) as f64 * dp + 0.5 * dp;
+                    let w = Vec3::new(
+                        (t.sin() * p.cos()) as f32,
+                        (t.sin() * p.sin()) as f32,
+                        t.cos() as f32,
+                    );
+                    sum += pdf(frame.to_world(w)) as f64 * t.sin() * dt * dp;
+                }
+            }
+            expected[i * PHI_BINS + j] = sum * SAMPLES as f64;
+        }
+    }
+    // Pool low-expectation bins (in order of expectation) until each pooled bin has ≥ 5.
+    let mut order: Vec<usize> = (0..expected.len()).collect();
+    order.sort_by(|&a, &b| expected[a].total_cmp(&expected[b]));
+    let (mut chi2, mut dof, mut pool_e, mut pool_o) = (0.0, 0usize, 0.0, 0.0);
+    for k in order {
+        if expected[k] == 0.0 {
+            assert!(
+                observed[k] == 0.0,
+                "{what}: {} samples in a bin of zero density",
+                observed[k]
+            );
+            continue;
+        }
+        if expected[k] < 5.0 || pool_e > 0.0 && pool_e < 5.0 {
+            pool_e += expected[k];
+            pool_o += observed[k];
+            if pool_e >= 5.0 {
+                chi2 += (pool_o - pool_e).powi(2) / pool_e;
+                dof += 1;
+                pool_e = 0.0;
+                pool_o = 0.0;
+            }
+            continue;
+        }
+        chi2 += (observed[k] - expected[k]).powi(2) / expected[k];
+        dof += 1;
+    }
+    if pool_e > 0.0 {
+        chi2 += (pool_o - pool_e).powi(2) / pool_e;
+        dof += 1;
+    }
+    let dof = (dof - 1) as f64;
+    // Wilson–Hilferty: χ²_q ≈ k (1 − 2/(9k) + z √(2/(9k)))³; z(1 − 1e-4) = 3.719.
+    let z = 3.719;
+    let limit = dof * (1.0 - 2.0 / (9.0 * dof) + z * (2.0 / (9.0 * dof)).sqrt()).powi(3);
+    assert!(
+        chi2 < limit,
+        "{what}: χ² = {chi2:.1} over {dof} dof exceeds {limit:.1} (p < 1e-4)"
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    #[should_panic(expected = "χ²")]
+    fn detects_a_wrong_density() {
+        // Cosine-weighted samples tested against the uniform-hemisphere density must fail.
+        assert_direction_density(
+            crate::material::sample_cosine_hemisphere,
+            |w| {
+                if w.z > 0.0 {
+                    (1.0 / (2.0 * PI)) as f32
+                } else {
+                    0.0
+                }
+            },
+            Vec3::Z,
+            PI / 2.0,
+            "wrong density",
+        );
+    }
+}

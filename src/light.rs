@@ -1,0 +1,182 @@
+//! Sampling sphere lights: the chapter's `SampleLight`, `PdfLight` and `GeometryFactor`
+//! (uniform points on the sphere's area), and the solid-angle ("visible cone") sampling
+//! that multiple importance sampling uses.
+
+use crate::math::{Frame, Vec2, Vec3};
+use crate::scene::SphereLight;
+use std::f32::consts::PI;
+
+/// A point chosen on a light.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    /// The point on the light's surface.
+    pub p: Vec3,
+    /// The light's outward unit normal at `p`.
+    pub n: Vec3,
+}
+
+/// What an integrator needs from a light.
+pub trait Light {
+    /// Area sampling — `SampleLight`: a point uniform on the surface.
+    fn sample_area(&self, u: Vec2) -> LightSample;
+    /// Density of [`Light::sample_area`] per unit area — `PdfLight` for one light.
+    fn pdf_area(&self) -> f32;
+    /// Solid-angle sampling seen from `p`: a direction uniform in the cone the light
+    /// subtends, and the point it reaches. `None` when `p` is inside the light.
+    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<(Vec3, LightSample)>;
+    /// Density of [`Light::sample_solid_angle`] per unit solid angle, for any direction
+    /// inside the cone (0 when `p` is inside the light).
+    fn pdf_solid_angle(&self, p: Vec3) -> f32;
+}
+
+impl Light for SphereLight {
+    fn sample_area(&self, u: Vec2) -> LightSample {
+        let n = uniform_sphere(u);
+        LightSample {
+            p: self.center + self.radius * n,
+            n,
+        }
+    }
+
+    fn pdf_area(&self) -> f32 {
+        1.0 / (4.0 * PI * self.radius * self.radius)
+    }
+
+    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<(Vec3, LightSample)> {
+        let to_c = self.center - p;
+        let dc2 = to_c.length_squared();
+        let r2 = self.radius * self.radius;
+        if dc2 <= r2 {
+            return None;
+        }
+        let dc = dc2.sqrt();
+        let wc = to_c / dc;
+        let sin2_max = r2 / dc2;
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        // 1 − cosθ uniform in [0, 1 − cosθmax], written to stay accurate for small cones.
+        let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+        let one_minus_cos = u.x * one_minus_cos_max;
+        let cos_t = 1.0 - one_minus_cos;
+        let sin2_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0);
+        let sin_t = sin2_t.sqrt();
+        let phi = 2.0 * PI * u.y;
+        let wi = Frame::from_z(wc).to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t));
+        // Distance to the near intersection along wi (pbrt's formulation, clamped at the
+        // silhouette where the discriminant rounds below zero).
+        let ds = dc * cos_t - (r2 - dc2 * sin2_t).max(0.0).sqrt();
+        let q = p + ds * wi;
+        let n = (q - self.center).normalize();
+        Some((
+            wi,
+            LightSample {
+                p: self.center + self.radius * n,
+                n,
+            },
+        ))
+    }
+
+    fn pdf_solid_angle(&self, p: Vec3) -> f32 {
+        let dc2 = (self.center - p).length_squared();
+        let r2 = self.radius * self.radius;
+        if dc2 <= r2 {
+            return 0.0;
+        }
+        let sin2_max = r2 / dc2;
+        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+        1.0 / (2.0 * PI * (sin2_max / (1.0 + cos_max)))
+    }
+}
+
+/// `GeometryFactor(P, L) = |N_P·D · N_L·D| / |D|⁴` with `D = L − P`: the Jacobian
+/// `cosθ_P cosθ_L / |D|²` between light area and projected solid angle at `P`.
+pub fn geometry_factor(p: Vec3, n_p: Vec3, l: Vec3, n_l: Vec3) -> f32 {
+    let d = l - p;
+    let d2 = d.length_squared();
+    (n_p.dot(d) * n_l.dot(d)).abs() / (d2 * d2)
+}
+
+/// A direction uniform on the unit sphere.
+pub fn uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::chi2;
+
+    fn light() -> SphereLight {
+        SphereLight {
+            shape: 0,
+            center: Vec3::new(0.3, -0.2, 3.0),
+            radius: 1.2,
+            radiance: Vec3::ONE,
+        }
+    }
+
+    #[test]
+    fn area_sampling_matches_its_pdf_chi2() {
+        // Directions n of the sampled point: uniform on the sphere, density 1/(4π) per sr.
+        let l = light();
+        chi2::assert_direction_density(
+            |u| (l.sample_area(u).p - l.center) / l.radius,
+            |_| 1.0 / (4.0 * PI),
+            Vec3::Z,
+            std::f64::consts::PI,
+            "sphere area",
+        );
+    }
+
+    #[test]
+    fn cone_sampling_matches_its_pdf_chi2() {
+        let l = light();
+        let p = Vec3::new(0.0, 0.0, 0.0);
+        let pdf = l.pdf_solid_angle(p);
+        let wc = (l.center - p).normalize();
+        let cos_max = (1.0 - l.radius * l.radius / (l.center - p).length_squared()).sqrt();
+        chi2::assert_direction_density(
+            |u| l.sample_solid_angle(p, u).unwrap().0,
+            |w| if w.dot(wc) >= cos_max { pdf } else { 0.0 },
+            wc,
+            (cos_max as f64).acos(),
+            "sphere cone",
+        );
+    }
+
+    #[test]
+    fn cone_samples_land_on_the_visible_cap() {
+        let l = light();
+        let p = Vec3::new(0.0, 0.0, -1.0);
+        let mut s = crate::sampler::Sampler::new(1, 2, 3);
+        for _ in 0..10_000 {
+            let (wi, ls) = l.sample_solid_angle(p, s.next_2d()).unwrap();
+            assert!(((ls.p - l.center).length() - l.radius).abs() < 1e-4);
+            // The point is along wi and faces p.
+            let d = ls.p - p;
+            assert!((d.normalize() - wi).length() < 2e-3, "{wi} {d}");
+            assert!(ls.n.dot(-wi) >= -1e-3);
+        }
+    }
+
+    #[test]
+    fn solid_angle_pdf_integrates_to_one_over_the_cone() {
+        let l = light();
+        let p = Vec3::ZERO;
+        let cos_max = (1.0 - l.radius * l.radius / (l.center - p).length_squared()).sqrt() as f64;
+        let cone = 2.0 * std::f64::consts::PI * (1.0 - cos_max);
+        assert!((l.pdf_solid_angle(p) as f64 * cone - 1.0).abs() < 1e-4);
+        assert_eq!(l.pdf_solid_angle(l.center), 0.0);
+    }
+
+    #[test]
+    fn geometry_factor_is_the_area_to_solid_angle_jacobian() {
+        let g = geometry_factor(Vec3::ZERO, Vec3::Z, Vec3::new(0.0, 0.0, 2.0), -Vec3::Z);
+        assert!((g - 0.25).abs() < 1e-6);
+        let g = geometry_factor(Vec3::ZERO, Vec3::Z, Vec3::new(2.0, 0.0, 2.0), -Vec3::Z);
+        // cosθ_P = cosθ_L = 1/√2, |D|² = 8.
+        assert!((g - 0.5 / 8.0).abs() < 1e-6);
+    }
+}
