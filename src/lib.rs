@@ -15,3 +15,6 @@ pub mod scene;
 
 #[cfg(test)]
 mod chi2;
+pub mod integrator;
+pub mod render;
+pub mod cli;

@@ -1,0 +1,301 @@
+//! The command line: `render` (the default), `check`, `diff`. Only this module (and the
+//! benchmarks) names a backend, touches files or the terminal.
+
+use crate::accel::{self, BackendKind};
+use crate::film::{self, Film};
+use crate::integrator::{RayCounts, Strategy};
+use crate::render::{self, Control, PassReport, RenderSettings};
+use crate::scene::{self, LoadedScene};
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Passes rendered when neither `--spp` nor `--time` is given.
+pub const DEFAULT_SPP: u32 = 256;
+
+const EXAMPLES: &str = "\
+Examples:
+  pathlight                                   render the bundled test scene to pathlight.exr + pathlight.png
+  pathlight render scenes/testscene.scn -o room.exr --spp 1024 --checkpoints 8,256
+  pathlight render scene.scn -o quick.png --time 30 --integrator mis --backend obvhs
+  pathlight check scenes/testscene.scn        load a scene and print its summary
+  pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)";
+
+/// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
+/// on Embree or obvhs).
+#[derive(Parser, Debug)]
+#[command(name = "pathlight", version, about, after_help = EXAMPLES)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a scene (the default command).
+    #[command(after_help = EXAMPLES)]
+    Render(RenderArgs),
+    /// Load a scene and print its summary without rendering.
+    Check {
+        /// The `.scn` file (the bundled test scene when omitted).
+        scene: Option<PathBuf>,
+    },
+    /// Compare two images: per-channel means, relative mean difference, RMSE.
+    Diff {
+        /// First image (EXR, HDR or PNG).
+        a: PathBuf,
+        /// Second image, the reference.
+        b: PathBuf,
+    },
+}
+
+/// Options of `pathlight render`.
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// The `.scn` file; the bundled test scene when omitted.
+    pub scene: Option<PathBuf>,
+    /// Output image(s), format by extension: .exr (linear), .png (sRGB), .hdr. Repeatable.
+    #[arg(short, long = "output", value_name = "OUT")]
+    pub outputs: Vec<PathBuf>,
+    /// Passes (samples per pixel). Default 256 when --time is not given either.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: Option<u32>,
+    /// Stop after the pass that crosses this many seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub time: Option<f64>,
+    /// Also write the image after these pass counts, as NAME-N.EXT beside each output.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    pub checkpoints: Vec<u32>,
+    /// How paths find light.
+    #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
+    pub integrator: Strategy,
+    /// The ray-query backend.
+    #[arg(long, default_value = "embree", value_parser = parse_backend)]
+    pub backend: BackendKind,
+    /// Seed of the random streams (the same seed gives the same image).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub threads: Option<u32>,
+    /// Override the scene's image width (keeps the camera's vertical field of view).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub width: Option<u32>,
+    /// Override the scene's image height.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    pub height: Option<u32>,
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    s.parse()
+}
+
+fn parse_backend(s: &str) -> Result<BackendKind, String> {
+    s.parse()
+}
+
+impl Default for RenderArgs {
+    fn default() -> Self {
+        RenderArgs {
+            scene: None,
+            outputs: Vec::new(),
+            spp: None,
+            time: None,
+            checkpoints: Vec::new(),
+            integrator: Strategy::Explicit,
+            backend: BackendKind::Embree,
+            seed: 0,
+            threads: None,
+            width: None,
+            height: None,
+            quiet: false,
+        }
+    }
+}
+
+/// Runs the parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command.unwrap_or(Command::Render(RenderArgs::default())) {
+        Command::Render(args) => run_render(&args),
+        Command::Check { scene } => {
+            let loaded = load(scene.as_deref())?;
+            print_notes(&loaded);
+            println!("{}", loaded.scene.summary());
+            Ok(())
+        }
+        Command::Diff { a, b } => {
+            let ia = film::read_image(&a)?;
+            let ib = film::read_image(&b)?;
+            let stats = film::diff(&ia, &ib)?;
+            println!("{stats}");
+            Ok(())
+        }
+    }
+}
+
+/// Loads a scene file, or the bundled test scene.
+pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
+    Ok(match path {
+        Some(p) => scene::load_scene(p)?,
+        None => scene::bundled_test_scene(),
+    })
+}
+
+fn print_notes(loaded: &LoadedScene) {
+    for n in &loaded.notes {
+        eprintln!("note: {n}");
+    }
+}
+
+/// `NAME.EXT` → `NAME-N.EXT`.
+pub fn checkpoint_path(out: &Path, passes: u32) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = match out.extension() {
+        Some(ext) => format!("{stem}-{passes}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{passes}"),
+    };
+    out.with_file_name(name)
+}
+
+fn run_render(args: &RenderArgs) -> Result<()> {
+    if let Some(t) = args.time
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--time must be a positive number of seconds, got {t}");
+    }
+    let outputs = if args.outputs.is_empty() {
+        vec![PathBuf::from("pathlight.exr"), PathBuf::from("pathlight.png")]
+    } else {
+        args.outputs.clone()
+    };
+    // Refuse a bad output before spending any time on the render.
+    for o in &outputs {
+        film::check_output_path(o)?;
+    }
+    let mut loaded = load(args.scene.as_deref())?;
+    if !args.quiet {
+        print_notes(&loaded);
+    }
+    let scene = &mut loaded.scene;
+    if let Some(w) = args.width {
+        scene.width = w;
+    }
+    if let Some(h) = args.height {
+        scene.height = h;
+    }
+    let max_passes = match (args.spp, args.time) {
+        (Some(n), _) => Some(n),
+        (None, Some(_)) => None,
+        (None, None) => Some(DEFAULT_SPP),
+    };
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = args.threads {
+            b = b.num_threads(n as usize);
+        }
+        b.build().context("cannot start the worker threads")?
+    };
+
+    let t_build = Instant::now();
+    let backend = accel::build(args.backend, scene)?;
+    let build_time = t_build.elapsed();
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // A second Ctrl-C ends the program at once; images are written atomically, so
+        // nothing half-written is left behind either way.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        let bar = match max_passes {
+            Some(n) => ProgressBar::new(n as u64),
+            None => ProgressBar::new_spinner(),
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} pass {pos}/{len} [{wide_bar}] {elapsed}<{eta} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar
+    };
+    let budget = args.time.map(Duration::from_secs_f64);
+    let mut checkpoint_error: Option<anyhow::Error> = None;
+    let settings = RenderSettings { strategy: args.integrator, max_passes, seed: args.seed };
+    let mut observer = |film: &Film, report: &PassReport| {
+        bar.set_position(report.passes as u64);
+        let mrays = report.rays.total() as f64 / report.pass_time.as_secs_f64().max(1e-9) / 1e6;
+        bar.set_message(format!("{mrays:.1} Mray/s"));
+        if args.checkpoints.contains(&report.passes) && checkpoint_error.is_none() {
+            let img = film.mean();
+            for o in &outputs {
+                if let Err(e) = film::write_image(&img, &checkpoint_path(o, report.passes)) {
+                    checkpoint_error = Some(e.into());
+                    return Control::Stop;
+                }
+            }
+        }
+        if interrupted.load(Ordering::SeqCst) || budget.is_some_and(|b| report.elapsed >= b) {
+            return Control::Stop;
+        }
+        Control::Continue
+    };
+    let out = pool.install(|| render::render(scene, backend.as_ref(), &settings, &mut observer));
+    bar.finish_and_clear();
+    if let Some(e) = checkpoint_error {
+        return Err(e.context("writing a checkpoint image"));
+    }
+    let img = out.film.mean();
+    for o in &outputs {
+        film::write_image(&img, o)?;
+    }
+    let passes = out.film.passes();
+    if interrupted.load(Ordering::SeqCst) {
+        eprintln!("interrupted: the image holds {passes} passes");
+    }
+    if !args.quiet {
+        print_summary(args, &outputs, passes, &out.rays, out.dropped, out.elapsed, build_time, pool.current_num_threads());
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn print_summary(
+    args: &RenderArgs,
+    outputs: &[PathBuf],
+    passes: u32,
+    rays: &RayCounts,
+    dropped: u64,
+    elapsed: Duration,
+    build_time: Duration,
+    threads: usize,
+) {
+    let secs = elapsed.as_secs_f64();
+    let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
+    eprintln!(
+        "{} · {} · {} threads: {passes} passes in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {dropped} dropped samples → {}",
+        args.integrator,
+        args.backend,
+        threads,
+        build_time.as_secs_f64(),
+        rays.primary,
+        rays.bounce,
+        rays.shadow,
+        rays.total() as f64 / secs.max(1e-9) / 1e6,
+        names.join(", ")
+    );
+}

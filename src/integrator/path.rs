@@ -1,0 +1,201 @@
+//! The path loop. It reads like the chapter's snippets — `SampleBRDF`, `EvalScattering`,
+//! `pdfBrdf`, `SampleLight`, `PdfLight`, `GeometryFactor` — with two deliberate changes,
+//! both needed for an unbiased estimate:
+//!
+//! 1. Next-event estimation happens at a surface *before* the Russian-roulette decision
+//!    of that surface's extension. (Placed inside the roulette loop, as in the chapter,
+//!    each explicit connection would run with probability 0.8 without being divided by
+//!    it, darkening direct light by 20 %.)
+//! 2. The explicit contribution is `W · f · Le / p` with `f` the BRDF *without* the
+//!    cosine: `p = PdfLight / GeometryFactor` already is a density per projected solid
+//!    angle (`GeometryFactor` carries both cosines), so multiplying by `cos θ` again would
+//!    count the cosine at `P` twice.
+
+use super::{RUSSIAN_ROULETTE_PROB, RayCounts, Strategy};
+use crate::accel::Accel;
+use crate::light::{Light, geometry_factor};
+use crate::material::Brdf;
+use crate::math::{Ray, Vec3, offset_ray_origin};
+use crate::sampler::Sampler;
+use crate::scene::{Scene, SurfacePoint};
+
+/// Shadow rays stop this fraction short of the light point so that the light's own
+/// surface, which the ray reaches at `t ≈ 1`, never counts as a blocker.
+const SHADOW_RAY_SHRINK: f32 = 1e-4;
+
+/// Estimates radiance along camera rays through one scene and one backend.
+pub struct PathTracer<'a> {
+    scene: &'a Scene,
+    accel: &'a dyn Accel,
+    strategy: Strategy,
+    /// For every shape, the index of its light in `scene.lights`, if it is one.
+    light_of_shape: Vec<Option<u32>>,
+}
+
+impl<'a> PathTracer<'a> {
+    /// A path tracer over `scene` traced through `accel`.
+    pub fn new(scene: &'a Scene, accel: &'a dyn Accel, strategy: Strategy) -> Self {
+        let mut light_of_shape = vec![None; scene.shapes.len()];
+        for (i, l) in scene.lights.iter().enumerate() {
+            light_of_shape[l.shape as usize] = Some(i as u32);
+        }
+        PathTracer { scene, accel, strategy, light_of_shape }
+    }
+
+    /// The strategy this tracer uses.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
+    }
+
+    /// One radiance sample along `ray`, drawing random numbers from `sampler`.
+    pub fn radiance(&self, ray: &Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
+        counts.primary += 1;
+        let Some(hit) = self.accel.intersect(ray) else { return Vec3::ZERO };
+        let mut p = self.scene.surface(ray, &hit);
+        let mut mat = *self.scene.material_of(hit.geom);
+        if let Some(le) = mat.emission {
+            return le;
+        }
+        let mut wo = -ray.dir.normalize();
+        let mut w = Vec3::ONE;
+        let mut c = Vec3::ZERO;
+        loop {
+            let brdf = mat.brdf();
+            // Explicit light connection.
+            match self.strategy {
+                Strategy::Implicit => {}
+                Strategy::Explicit => c += w * 0.5 * self.sample_light_area(&p, wo, &brdf, sampler, counts),
+                Strategy::Mis => c += w * self.sample_light_mis(&p, wo, &brdf, sampler, counts),
+            }
+            // Russian roulette: continue with probability 0.8.
+            if sampler.next_f32() >= RUSSIAN_ROULETTE_PROB {
+                break;
+            }
+            // Extend the path.
+            let n = p.ns;
+            let in_dir = brdf.sample(n, wo, sampler.next_2d()); // SampleBRDF
+            let cos = n.dot(in_dir);
+            if cos <= 0.0 || in_dir.dot(p.ng) <= 0.0 {
+                break; // below the surface (possible with interpolated normals)
+            }
+            let f = brdf.eval(n, wo, in_dir) * cos; // Kd · EvalScattering
+            let pdf_brdf = brdf.pdf(n, wo, in_dir); // pdfBrdf
+            if pdf_brdf <= 0.0 {
+                break;
+            }
+            let pdf = pdf_brdf * RUSSIAN_ROULETTE_PROB;
+            w *= f / pdf;
+            let q = Ray::new(offset_ray_origin(p.p, p.ng), in_dir);
+            counts.bounce += 1;
+            let Some(next_hit) = self.accel.intersect(&q) else { break };
+            let next = self.scene.surface(&q, &next_hit);
+            let next_mat = *self.scene.material_of(next_hit.geom);
+            if let Some(le) = next_mat.emission {
+                let weight = match self.strategy {
+                    Strategy::Implicit => 1.0,
+                    Strategy::Explicit => 0.5,
+                    Strategy::Mis => {
+                        let pdf_light = self.pdf_light_solid_angle(next_hit.geom, p.p);
+                        power_heuristic(pdf, pdf_light)
+                    }
+                };
+                c += w * weight * le;
+                break;
+            }
+            p = next;
+            mat = next_mat;
+            wo = -in_dir;
+        }
+        c
+    }
+
+    /// The chapter's explicit connection: `SampleLight` picks a light uniformly and a point
+    /// uniformly on its area; `p = PdfLight / GeometryFactor`. Returns `f · Le / p`
+    /// (unweighted) when the point is visible and facing, else zero.
+    fn sample_light_area(
+        &self,
+        p: &SurfacePoint,
+        wo: Vec3,
+        brdf: &impl Brdf,
+        sampler: &mut Sampler,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
+        let lights = &self.scene.lights;
+        if lights.is_empty() {
+            return Vec3::ZERO;
+        }
+        let pick = sampler.next_f32();
+        let u = sampler.next_2d();
+        let light = &lights[((pick * lights.len() as f32) as usize).min(lights.len() - 1)];
+        let l = light.sample_area(u); // SampleLight
+        let pdf_light = light.pdf_area() / lights.len() as f32; // PdfLight
+        let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
+        let in_dir = (l.p - p.p).normalize();
+        let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0 && p.ng.dot(in_dir) > 0.0;
+        if !(prob > 0.0) || !prob.is_finite() || !facing || !self.visible(p, l.p, counts) {
+            return Vec3::ZERO;
+        }
+        brdf.eval(p.ns, wo, in_dir) * light.radiance / prob
+    }
+
+    /// MIS light sample: a direction uniform in the cone of a uniformly chosen light,
+    /// weighted against BRDF sampling with the power heuristic.
+    fn sample_light_mis(
+        &self,
+        p: &SurfacePoint,
+        wo: Vec3,
+        brdf: &impl Brdf,
+        sampler: &mut Sampler,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
+        let lights = &self.scene.lights;
+        if lights.is_empty() {
+            return Vec3::ZERO;
+        }
+        let pick = sampler.next_f32();
+        let u = sampler.next_2d();
+        let light = &lights[((pick * lights.len() as f32) as usize).min(lights.len() - 1)];
+        let Some((in_dir, l)) = light.sample_solid_angle(p.p, u) else { return Vec3::ZERO };
+        let pdf_light = light.pdf_solid_angle(p.p) / lights.len() as f32;
+        let cos = p.ns.dot(in_dir);
+        if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !(pdf_light > 0.0) || !pdf_light.is_finite() {
+            return Vec3::ZERO;
+        }
+        if !self.visible(p, l.p, counts) {
+            return Vec3::ZERO;
+        }
+        let pdf_brdf = brdf.pdf(p.ns, wo, in_dir) * RUSSIAN_ROULETTE_PROB;
+        let f = brdf.eval(p.ns, wo, in_dir) * cos;
+        power_heuristic(pdf_light, pdf_brdf) * f * light.radiance / pdf_light
+    }
+
+    /// Solid-angle density with which [`Self::sample_light_mis`] picks the direction
+    /// towards light shape `geom` from `from`.
+    fn pdf_light_solid_angle(&self, geom: u32, from: Vec3) -> f32 {
+        match self.light_of_shape[geom as usize] {
+            Some(i) => {
+                self.scene.lights[i as usize].pdf_solid_angle(from) / self.scene.lights.len() as f32
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Shadow ray from `p` to the light point `l` through the backend's occlusion query.
+    fn visible(&self, p: &SurfacePoint, l: Vec3, counts: &mut RayCounts) -> bool {
+        let origin = offset_ray_origin(p.p, p.ng);
+        counts.shadow += 1;
+        let shadow = Ray::segment(origin, l - origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
+        !self.accel.occluded(&shadow)
+    }
+}
+
+/// Veach's power heuristic (β = 2) for the sample of density `a` against `b`.
+#[inline]
+pub fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2.is_infinite() {
+        return 1.0;
+    }
+    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+}
+

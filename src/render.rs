@@ -1,0 +1,139 @@
+//! Progressive rendering: passes are the outer loop (so a checkpoint holds an exact pass
+//! count), pixels of a pass are spread over rayon's threads by rows, with no locks on the
+//! hot path.
+//!
+//! Every pixel sample draws from its own [`Sampler`] stream keyed by (seed, pixel, pass)
+//! and a pass is added to the f64 film in a fixed order, so the image is bit-identical for
+//! any thread count. What to do after a pass — write a checkpoint, stop on a time budget
+//! or Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
+
+use crate::accel::Accel;
+use crate::film::Film;
+use crate::integrator::{PathTracer, RayCounts, Strategy};
+use crate::math::Vec3;
+use crate::sampler::Sampler;
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// What to render.
+#[derive(Clone, Debug)]
+pub struct RenderSettings {
+    /// The light-finding strategy.
+    pub strategy: Strategy,
+    /// The most passes to render; `None` means until the observer stops it.
+    pub max_passes: Option<u32>,
+    /// Seed of every random stream.
+    pub seed: u64,
+}
+
+/// What the observer is told after each pass.
+#[derive(Clone, Copy, Debug)]
+pub struct PassReport {
+    /// Passes now in the film.
+    pub passes: u32,
+    /// Wall time of this pass.
+    pub pass_time: Duration,
+    /// Wall time since the render started.
+    pub elapsed: Duration,
+    /// Rays traced in this pass.
+    pub rays: RayCounts,
+}
+
+/// Whether to go on after a pass.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    Continue,
+    Stop,
+}
+
+/// Called after every pass with the film so far.
+pub trait PassObserver {
+    /// Inspect the film after a pass; return [`Control::Stop`] to end the render.
+    fn pass_done(&mut self, film: &Film, report: &PassReport) -> Control;
+}
+
+impl<F: FnMut(&Film, &PassReport) -> Control> PassObserver for F {
+    fn pass_done(&mut self, film: &Film, report: &PassReport) -> Control {
+        self(film, report)
+    }
+}
+
+/// The outcome of a render.
+#[derive(Debug)]
+pub struct RenderOutput {
+    /// The accumulated image.
+    pub film: Film,
+    /// Rays traced, by kind.
+    pub rays: RayCounts,
+    /// Samples that came out NaN or infinite; they were replaced by zero and counted.
+    pub dropped: u64,
+    /// Total wall time.
+    pub elapsed: Duration,
+}
+
+/// Renders `scene` through `accel` pass after pass until `settings.max_passes` or until
+/// the observer says stop.
+pub fn render(
+    scene: &Scene,
+    accel: &dyn Accel,
+    settings: &RenderSettings,
+    observer: &mut dyn PassObserver,
+) -> RenderOutput {
+    let (w, h) = (scene.width as usize, scene.height as usize);
+    let tracer = PathTracer::new(scene, accel, settings.strategy);
+    let mut film = Film::new(w, h);
+    let mut pass_buf = vec![Vec3::ZERO; w * h];
+    let mut rays = RayCounts::default();
+    let mut dropped = 0u64;
+    let start = Instant::now();
+    let mut pass = 0u32;
+    while settings.max_passes.is_none_or(|m| pass < m) {
+        let t0 = Instant::now();
+        let (pass_rays, pass_dropped) = pass_buf
+            .par_chunks_mut(w)
+            .enumerate()
+            .map(|(y, row)| render_row(&tracer, scene, settings.seed, pass, y as u32, row))
+            .reduce(|| (RayCounts::default(), 0), |(mut a, da), (b, db)| {
+                a += b;
+                (a, da + db)
+            });
+        film.add_pass(&pass_buf);
+        pass += 1;
+        rays += pass_rays;
+        dropped += pass_dropped;
+        let report = PassReport { passes: pass, pass_time: t0.elapsed(), elapsed: start.elapsed(), rays: pass_rays };
+        if observer.pass_done(&film, &report) == Control::Stop {
+            break;
+        }
+    }
+    RenderOutput { film, rays, dropped, elapsed: start.elapsed() }
+}
+
+/// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
+fn render_row(
+    tracer: &PathTracer<'_>,
+    scene: &Scene,
+    seed: u64,
+    pass: u32,
+    y: u32,
+    row: &mut [Vec3],
+) -> (RayCounts, u64) {
+    let mut rays = RayCounts::default();
+    let mut dropped = 0;
+    for (x, out) in row.iter_mut().enumerate() {
+        let x = x as u32;
+        let pixel = y as u64 * scene.width as u64 + x as u64;
+        let mut sampler = Sampler::new(seed, pixel, pass as u64);
+        let jitter = sampler.next_2d();
+        let ray = scene.camera.ray(scene.width, scene.height, x, y, jitter.x, jitter.y);
+        let l = tracer.radiance(&ray, &mut sampler, &mut rays);
+        *out = if l.is_finite() {
+            l
+        } else {
+            dropped += 1;
+            Vec3::ZERO
+        };
+    }
+    (rays, dropped)
+}
