@@ -7,6 +7,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod film;
 pub mod material;
 pub mod math;
 pub mod scene;
