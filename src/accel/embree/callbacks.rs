@@ -1,0 +1,182 @@
+//! Spheres and capped cylinders as Embree user geometries: the bounds, intersect and
+//! occluded callbacks. They call the exact routines of [`crate::accel::shapes`], so
+//! every backend resolves these shapes with the same arithmetic.
+//!
+//! Each user geometry has one primitive; its user pointer points to a [`UserShape`]
+//! owned (boxed) by the `EmbreeAccel`, which releases the Embree scene before it.
+
+use super::compat;
+use crate::accel::shapes;
+use crate::math::{Ray, Vec3};
+use crate::scene::{Cylinder, Sphere};
+use embree_sys as sys;
+use std::ffi::c_void;
+
+/// The data behind one user geometry.
+#[derive(Clone, Copy, Debug)]
+pub enum UserShape {
+    Sphere(Sphere),
+    Cylinder(Cylinder),
+}
+
+impl UserShape {
+    /// Closest hit in `[ray.tmin, ray.tmax)`: `t`, the hit's `prim` and the geometric
+    /// normal at the hit.
+    #[inline]
+    fn intersect(&self, ray: &Ray) -> Option<(f32, u32, Vec3)> {
+        match self {
+            UserShape::Sphere(s) => {
+                shapes::intersect_sphere(ray, s).map(|t| (t, 0, ray.at(t) - s.center))
+            }
+            UserShape::Cylinder(c) => shapes::intersect_cylinder(ray, c)
+                .map(|(t, part)| (t, part as u32, c.normal_at(ray.at(t), part))),
+        }
+    }
+
+    /// Bounds padded by a relative 2⁻²⁰ so that rays the exact routine reports as
+    /// (grazing) hits are never culled by a box that rounding made a hair too small.
+    fn padded_bounds(&self) -> (Vec3, Vec3) {
+        let (lo, hi) = match self {
+            UserShape::Sphere(s) => (
+                s.center - Vec3::splat(s.radius),
+                s.center + Vec3::splat(s.radius),
+            ),
+            UserShape::Cylinder(c) => c.bounds(),
+        };
+        let pad = lo.abs().max(hi.abs()).max_element() * (1.0 / (1u32 << 20) as f32);
+        (lo - Vec3::splat(pad), hi + Vec3::splat(pad))
+    }
+}
+
+/// Float `k` of lane `i` in an SoA ray (or hit) packet of width `n`
+/// (`RTCRayN_*` / `RTCHitN_*` accessors of `rtcore_ray.h`).
+///
+/// # Safety
+/// `base` must point to a packet of width `n` with more than `k` fields, `i < n`.
+#[inline(always)]
+unsafe fn lane(base: *mut f32, n: usize, k: usize, i: usize) -> *mut f32 {
+    // SAFETY: in bounds by the caller's guarantee.
+    unsafe { base.add(k * n + i) }
+}
+
+// Field indices in `RTCRayN` and `RTCHitN` (see `rtcore_ray.h`).
+const ORG_X: usize = 0;
+const TNEAR: usize = 3;
+const DIR_X: usize = 4;
+const TFAR: usize = 8;
+const NG_X: usize = 0;
+const HIT_U: usize = 3;
+const HIT_V: usize = 4;
+const PRIM_ID: usize = 5;
+const GEOM_ID: usize = 6;
+const INST_ID: usize = 7;
+/// `RTCRayHitN` holds the ray packet, then the hit packet after 12 ray fields.
+const HIT_OFFSET: usize = 12;
+
+/// Reads lane `i` of a ray packet as a [`Ray`] over `[tnear, tfar)`.
+///
+/// # Safety
+/// `ray` points to an `RTCRayN` of width `n`, `i < n`.
+#[inline(always)]
+unsafe fn read_ray(ray: *mut f32, n: usize, i: usize) -> Ray {
+    // SAFETY: every field index is below 12, the fields of `RTCRayN`.
+    unsafe {
+        let f = |k: usize| *lane(ray, n, k, i);
+        Ray {
+            origin: Vec3::new(f(ORG_X), f(ORG_X + 1), f(ORG_X + 2)),
+            dir: Vec3::new(f(DIR_X), f(DIR_X + 1), f(DIR_X + 2)),
+            tmin: f(TNEAR),
+            tmax: f(TFAR),
+        }
+    }
+}
+
+/// The bounds callback (one primitive per geometry).
+pub unsafe extern "C" fn bounds(args: *const sys::RTCBoundsFunctionArguments) {
+    // SAFETY: Embree passes valid arguments; the user pointer is the `UserShape` set
+    // with `rtcSetGeometryUserData`/`rtcSetGeometryBoundsFunction`, alive while the
+    // scene exists; `bounds_o` is writable.
+    unsafe {
+        let args = &*args;
+        let shape = &*(args.geometryUserPtr as *const UserShape);
+        let (lo, hi) = shape.padded_bounds();
+        let out = &mut *args.bounds_o;
+        out.lower_x = lo.x;
+        out.lower_y = lo.y;
+        out.lower_z = lo.z;
+        out.upper_x = hi.x;
+        out.upper_y = hi.y;
+        out.upper_z = hi.z;
+    }
+}
+
+/// The intersect callback: on a hit closer than the current `tfar`, updates `tfar` and
+/// the hit (`u = v = 0`, `primID` = the shape's `prim`, ids copied from the arguments
+/// and the context's instance stack, as the Embree documentation asks).
+pub unsafe extern "C" fn intersect(args: *const sys::RTCIntersectFunctionNArguments) {
+    // SAFETY: Embree passes valid arguments: `valid` has `N` lanes, `rayhit` is an
+    // `RTCRayHitN` of width `N`, `context` is the query's context, and the user pointer
+    // is our `UserShape` (see `bounds`).
+    unsafe {
+        let args = &*args;
+        let n = args.N as usize;
+        let shape = &*(args.geometryUserPtr as *const UserShape);
+        let ctx = &*(args.context as *const compat::QueryContext);
+        let rays = args.rayhit as *mut f32;
+        let hits = rays.add(HIT_OFFSET * n);
+        for i in 0..n {
+            let valid = &mut *args.valid.add(i);
+            if *valid == 0 {
+                continue;
+            }
+            let ray = read_ray(rays, n, i);
+            let Some((t, prim, ng)) = shape.intersect(&ray) else {
+                compat::on_miss(valid);
+                continue;
+            };
+            *lane(rays, n, TFAR, i) = t;
+            *lane(hits, n, NG_X, i) = ng.x;
+            *lane(hits, n, NG_X + 1, i) = ng.y;
+            *lane(hits, n, NG_X + 2, i) = ng.z;
+            *lane(hits, n, HIT_U, i) = 0.0;
+            *lane(hits, n, HIT_V, i) = 0.0;
+            let ids = hits as *mut u32;
+            *ids.add(PRIM_ID * n + i) = prim;
+            *ids.add(GEOM_ID * n + i) = args.geomID;
+            for (l, &inst) in ctx.instID.iter().enumerate() {
+                *ids.add((INST_ID + l) * n + i) = inst;
+            }
+        }
+    }
+}
+
+/// The occluded callback: marks a hit in `[tnear, tfar)` with `tfar = -inf`.
+pub unsafe extern "C" fn occluded(args: *const sys::RTCOccludedFunctionNArguments) {
+    // SAFETY: as in `intersect`, with `ray` an `RTCRayN` of width `N`.
+    unsafe {
+        let args = &*args;
+        let n = args.N as usize;
+        let shape = &*(args.geometryUserPtr as *const UserShape);
+        let rays = args.ray as *mut f32;
+        for i in 0..n {
+            let valid = &mut *args.valid.add(i);
+            if *valid == 0 {
+                continue;
+            }
+            let mut ray = read_ray(rays, n, i);
+            // Occlusion rays are traced with `tfar = next_down(tmax)` so that Embree's
+            // closed interval matches `[tmin, tmax)`; undo it for the half-open test.
+            ray.tmax = ray.tmax.next_up();
+            if shape.intersect(&ray).is_some() {
+                *lane(rays, n, TFAR, i) = f32::NEG_INFINITY;
+            } else {
+                compat::on_miss(valid);
+            }
+        }
+    }
+}
+
+/// The user pointer for a boxed shape.
+pub fn user_ptr(shape: &UserShape) -> *mut c_void {
+    shape as *const UserShape as *mut c_void
+}

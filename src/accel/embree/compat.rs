@@ -1,0 +1,96 @@
+//! The only place where Embree 3 and Embree 4 differ for this backend.
+//!
+//! | | Embree 3 | Embree 4 |
+//! |---|---|---|
+//! | closest hit | `rtcIntersect1(scene, context, rayhit)` | `rtcIntersect1(scene, rayhit, args)` |
+//! | any hit | `rtcOccluded1(scene, context, ray)` | `rtcOccluded1(scene, ray, args)` |
+//! | per-query state | `RTCIntersectContext` (`rtcInitIntersectContext`) | `RTCIntersectArguments` / `RTCOccludedArguments` pointing to an `RTCRayQueryContext` |
+//! | user-geometry callback `context` | `*mut RTCIntersectContext` | `*mut RTCRayQueryContext` |
+//! | user-geometry miss | leave `valid[i]` alone | clear `valid[i]` (Embree 4 reads the mask back as "hit found") |
+//!
+//! Everything else this backend uses (`RTCRay`/`RTCHit` fields, the callback argument
+//! structs' other fields, geometry and scene set-up) has the same names and meaning in
+//! both. The occluded callback marks a hit with `tfar = -inf` in both versions.
+
+use embree_sys as sys;
+
+/// The ray-query context type a user-geometry callback receives in `args.context`.
+#[cfg(embree3)]
+pub type QueryContext = sys::RTCIntersectContext;
+/// The ray-query context type a user-geometry callback receives in `args.context`.
+#[cfg(embree4)]
+pub type QueryContext = sys::RTCRayQueryContext;
+
+/// `rtcIntersect1` with a default (incoherent) query context.
+///
+/// # Safety
+/// `scene` must be a live, committed scene.
+#[inline]
+pub unsafe fn intersect1(scene: sys::RTCScene, rayhit: &mut sys::RTCRayHit) {
+    #[cfg(embree3)]
+    {
+        let mut ctx = sys::RTCIntersectContext::default();
+        // SAFETY: `ctx` is a live local; `scene` is committed (caller); `rayhit` is a
+        // valid exclusive reference with the alignment bindgen gives `RTCRayHit`.
+        unsafe {
+            sys::rtcInitIntersectContext(&mut ctx);
+            sys::rtcIntersect1(scene, &mut ctx, rayhit);
+        }
+    }
+    #[cfg(embree4)]
+    {
+        let mut ctx = sys::RTCRayQueryContext::default();
+        let mut args = sys::RTCIntersectArguments::default();
+        // SAFETY: `ctx` and `args` are live locals for the whole call (`args.context`
+        // points to `ctx`); `scene` is committed (caller); `rayhit` is valid.
+        unsafe {
+            sys::rtcInitRayQueryContext(&mut ctx);
+            sys::rtcInitIntersectArguments(&mut args);
+            args.context = &mut ctx;
+            sys::rtcIntersect1(scene, rayhit, &mut args);
+        }
+    }
+}
+
+/// `rtcOccluded1` with a default (incoherent) query context.
+///
+/// # Safety
+/// `scene` must be a live, committed scene.
+#[inline]
+pub unsafe fn occluded1(scene: sys::RTCScene, ray: &mut sys::RTCRay) {
+    #[cfg(embree3)]
+    {
+        let mut ctx = sys::RTCIntersectContext::default();
+        // SAFETY: as in `intersect1`.
+        unsafe {
+            sys::rtcInitIntersectContext(&mut ctx);
+            sys::rtcOccluded1(scene, &mut ctx, ray);
+        }
+    }
+    #[cfg(embree4)]
+    {
+        let mut ctx = sys::RTCRayQueryContext::default();
+        let mut args = sys::RTCOccludedArguments::default();
+        // SAFETY: as in `intersect1`.
+        unsafe {
+            sys::rtcInitRayQueryContext(&mut ctx);
+            sys::rtcInitOccludedArguments(&mut args);
+            args.context = &mut ctx;
+            sys::rtcOccluded1(scene, ray, &mut args);
+        }
+    }
+}
+
+/// What a user-geometry callback does with lane `valid` of its mask when the ray
+/// misses the primitive.
+#[inline(always)]
+pub fn on_miss(valid: &mut i32) {
+    #[cfg(embree3)]
+    {
+        let _ = valid;
+    }
+    #[cfg(embree4)]
+    {
+        *valid = 0;
+    }
+}

@@ -1,0 +1,278 @@
+//! RAII wrappers over Embree's handles: [`Device`] (with an error callback feeding
+//! [`AccelError`]), [`Geometry`], [`SceneBuilder`] and the committed [`Scene`].
+//!
+//! A scene can only be queried once committed: [`SceneBuilder::commit`] consumes the
+//! builder and is the only way to obtain a [`Scene`].
+
+use super::compat;
+use crate::accel::AccelError;
+use embree_sys as sys;
+use std::ffi::{CStr, CString, c_char, c_void};
+use std::ptr::NonNull;
+use std::sync::Mutex;
+
+/// Errors Embree reported through the device error callback, oldest first.
+#[derive(Default)]
+struct ErrorSink {
+    errors: Mutex<Vec<String>>,
+}
+
+impl ErrorSink {
+    fn push(&self, msg: String) {
+        // A poisoned lock only means another thread panicked while pushing; the list of
+        // strings is still usable.
+        let mut errors = self.errors.lock().unwrap_or_else(|e| e.into_inner());
+        errors.push(msg);
+    }
+
+    fn take(&self) -> Vec<String> {
+        let mut errors = self.errors.lock().unwrap_or_else(|e| e.into_inner());
+        std::mem::take(&mut *errors)
+    }
+}
+
+/// The name of an Embree error code.
+fn error_name(code: sys::RTCError) -> &'static str {
+    match code {
+        sys::RTC_ERROR_NONE => "no error",
+        sys::RTC_ERROR_INVALID_ARGUMENT => "invalid argument",
+        sys::RTC_ERROR_INVALID_OPERATION => "invalid operation",
+        sys::RTC_ERROR_OUT_OF_MEMORY => "out of memory",
+        sys::RTC_ERROR_UNSUPPORTED_CPU => "unsupported CPU",
+        sys::RTC_ERROR_CANCELLED => "cancelled",
+        _ => "unknown error",
+    }
+}
+
+/// The device error callback: records `code` and `message` in the device's [`ErrorSink`].
+///
+/// Embree may call it from any thread (including its build threads), hence the mutex.
+unsafe extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, message: *const c_char) {
+    if user.is_null() {
+        return;
+    }
+    // SAFETY: `user` is the `ErrorSink` boxed in the `Device`, which outlives every
+    // Embree object created on that device (see the drop order of `Device`/`Scene`).
+    let sink = unsafe { &*(user as *const ErrorSink) };
+    let text = if message.is_null() {
+        String::new()
+    } else {
+        // SAFETY: Embree passes a NUL-terminated string valid for the call.
+        unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    sink.push(format!("{} ({text})", error_name(code)));
+}
+
+/// An Embree device. Errors reported on it are collected and surfaced by [`Device::check`].
+pub struct Device {
+    raw: NonNull<sys::RTCDeviceTy>,
+    /// Pointed to by the error callback's user pointer: must outlive `raw`.
+    sink: Box<ErrorSink>,
+}
+
+impl Device {
+    /// Creates a device with an Embree configuration string (`None`: defaults).
+    pub fn new(config: Option<&str>) -> Result<Device, AccelError> {
+        let config = config
+            .map(CString::new)
+            .transpose()
+            .map_err(|_| AccelError::Embree("device configuration contains NUL".into()))?;
+        let config_ptr = config.as_ref().map_or(std::ptr::null(), |c| c.as_ptr());
+        // SAFETY: `config_ptr` is null or a NUL-terminated string alive for the call.
+        let raw = unsafe { sys::rtcNewDevice(config_ptr) };
+        let Some(raw) = NonNull::new(raw) else {
+            // SAFETY: with a null device, rtcGetDeviceError returns the thread's last
+            // device-creation error.
+            let code = unsafe { sys::rtcGetDeviceError(std::ptr::null_mut()) };
+            return Err(AccelError::Embree(format!(
+                "cannot create the device: {}",
+                error_name(code)
+            )));
+        };
+        let device = Device {
+            raw,
+            sink: Box::default(),
+        };
+        let user = &*device.sink as *const ErrorSink as *mut c_void;
+        // SAFETY: `raw` is a live device; `user` stays valid until after the device is
+        // released (the box is dropped after `Drop::drop` releases `raw`).
+        unsafe { sys::rtcSetDeviceErrorFunction(device.raw(), Some(on_error), user) };
+        device.check("device creation")?;
+        Ok(device)
+    }
+
+    /// The raw handle, for calls into Embree.
+    pub fn raw(&self) -> sys::RTCDevice {
+        self.raw.as_ptr()
+    }
+
+    /// Returns every error reported since the last check (and the device's sticky
+    /// error code) as one [`AccelError::Embree`], naming the step that was checked.
+    pub fn check(&self, step: &str) -> Result<(), AccelError> {
+        // SAFETY: `raw` is a live device. Reading the error code also clears it.
+        let code = unsafe { sys::rtcGetDeviceError(self.raw()) };
+        let mut errors = self.sink.take();
+        if code != sys::RTC_ERROR_NONE && errors.is_empty() {
+            errors.push(error_name(code).to_string());
+        }
+        if errors.is_empty() {
+            Ok(())
+        } else {
+            Err(AccelError::Embree(format!("{step}: {}", errors.join("; "))))
+        }
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        // SAFETY: we own one reference to the device; scenes that still hold references
+        // were released before (they own their `Device`, see `Scene`).
+        unsafe { sys::rtcReleaseDevice(self.raw()) };
+    }
+}
+
+/// One Embree geometry (our reference; a scene it is attached to holds another).
+pub struct Geometry {
+    raw: NonNull<sys::RTCGeometryTy>,
+}
+
+impl Geometry {
+    /// Creates a geometry of `kind` on `device`.
+    pub fn new(device: &Device, kind: sys::RTCGeometryType) -> Result<Geometry, AccelError> {
+        // SAFETY: `device` is live; `kind` is one of the header's geometry types.
+        let raw = unsafe { sys::rtcNewGeometry(device.raw(), kind) };
+        device.check("geometry creation")?;
+        NonNull::new(raw)
+            .map(|raw| Geometry { raw })
+            .ok_or_else(|| AccelError::Embree("geometry creation returned null".into()))
+    }
+
+    /// The raw handle, for calls into Embree.
+    pub fn raw(&self) -> sys::RTCGeometry {
+        self.raw.as_ptr()
+    }
+
+    /// Commits the geometry, checking the device for errors.
+    pub fn commit(&self, device: &Device) -> Result<(), AccelError> {
+        // SAFETY: the geometry is live.
+        unsafe { sys::rtcCommitGeometry(self.raw()) };
+        device.check("geometry commit")
+    }
+}
+
+impl Drop for Geometry {
+    fn drop(&mut self) {
+        // SAFETY: we own one reference to the geometry.
+        unsafe { sys::rtcReleaseGeometry(self.raw()) };
+    }
+}
+
+/// A scene being filled with geometries; [`SceneBuilder::commit`] turns it into a
+/// queryable [`Scene`].
+pub struct SceneBuilder {
+    raw: NonNull<sys::RTCSceneTy>,
+    // Declared after `raw`; the builder's `Drop` releases `raw` first.
+    device: Device,
+}
+
+impl SceneBuilder {
+    /// A new empty scene on `device` with the given flags and build quality.
+    pub fn new(
+        device: Device,
+        flags: sys::RTCSceneFlags,
+        quality: sys::RTCBuildQuality,
+    ) -> Result<SceneBuilder, AccelError> {
+        // SAFETY: `device` is live.
+        let raw = unsafe { sys::rtcNewScene(device.raw()) };
+        device.check("scene creation")?;
+        let raw = NonNull::new(raw)
+            .ok_or_else(|| AccelError::Embree("scene creation returned null".into()))?;
+        let builder = SceneBuilder { raw, device };
+        // SAFETY: the scene is live; flags and quality come from the header.
+        unsafe {
+            sys::rtcSetSceneFlags(builder.raw.as_ptr(), flags);
+            sys::rtcSetSceneBuildQuality(builder.raw.as_ptr(), quality);
+        }
+        builder.device.check("scene configuration")?;
+        Ok(builder)
+    }
+
+    /// The device the scene lives on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Attaches a committed geometry under the id `id`.
+    pub fn attach(&mut self, geometry: &Geometry, id: u32) -> Result<(), AccelError> {
+        // SAFETY: scene and geometry are live and belong to the same device.
+        unsafe { sys::rtcAttachGeometryByID(self.raw.as_ptr(), geometry.raw(), id) };
+        self.device.check("geometry attach")
+    }
+
+    /// Builds the acceleration structure. Only a committed scene can be queried.
+    pub fn commit(self) -> Result<Scene, AccelError> {
+        // SAFETY: the scene is live; committing is allowed once all geometries are
+        // committed and attached.
+        unsafe { sys::rtcCommitScene(self.raw.as_ptr()) };
+        self.device.check("scene commit")?;
+        let me = std::mem::ManuallyDrop::new(self);
+        // SAFETY: `me` is never used or dropped again, so moving the device out of it
+        // transfers ownership exactly once; the scene reference moves into `Scene`.
+        let device = unsafe { std::ptr::read(&me.device) };
+        Ok(Scene {
+            raw: me.raw,
+            device,
+        })
+    }
+}
+
+impl Drop for SceneBuilder {
+    fn drop(&mut self) {
+        // SAFETY: we own one reference to the scene.
+        unsafe { sys::rtcReleaseScene(self.raw.as_ptr()) };
+    }
+}
+
+/// A committed Embree scene: immutable, queryable from any thread.
+pub struct Scene {
+    raw: NonNull<sys::RTCSceneTy>,
+    // Declared after `raw`: released after the scene (see `Drop`).
+    device: Device,
+}
+
+// SAFETY: a committed scene is never modified again; Embree documents that ray queries
+// (rtcIntersect*/rtcOccluded*) on a committed scene may be issued concurrently from any
+// number of threads. The device's error sink is behind a mutex. The user-geometry
+// callbacks only read immutable shape data (see `callbacks.rs`).
+unsafe impl Send for Scene {}
+// SAFETY: as above; `&Scene` only gives access to thread-safe queries.
+unsafe impl Sync for Scene {}
+
+impl Scene {
+    /// Closest hit of `rayhit.ray`; the result is written to `rayhit.hit`.
+    pub fn intersect1(&self, rayhit: &mut sys::RTCRayHit) {
+        // SAFETY: the scene is committed and live; `rayhit` is a valid, aligned ray/hit.
+        unsafe { compat::intersect1(self.raw.as_ptr(), rayhit) }
+    }
+
+    /// Any hit of `ray`: on return `ray.tfar == -inf` when something was hit.
+    pub fn occluded1(&self, ray: &mut sys::RTCRay) {
+        // SAFETY: as in `intersect1`.
+        unsafe { compat::occluded1(self.raw.as_ptr(), ray) }
+    }
+
+    /// The device the scene lives on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+}
+
+impl Drop for Scene {
+    fn drop(&mut self) {
+        // SAFETY: we own one reference to the scene; releasing it also releases the
+        // attached geometries (the scene held the last references to them).
+        unsafe { sys::rtcReleaseScene(self.raw.as_ptr()) };
+    }
+}

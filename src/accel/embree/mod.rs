@@ -1,0 +1,215 @@
+//! The Embree backend: triangle meshes as Embree triangle geometries, spheres and capped
+//! cylinders as user geometries that call the shared exact routines.
+//!
+//! * Geometry id = index in `scene.shapes` (`rtcAttachGeometryByID`); empty meshes get no
+//!   Embree geometry, their id stays unused.
+//! * Triangle hits report Embree's `u, v`, which use the convention documented on
+//!   [`Hit`]: hit point = `(1−u−v)·v0 + u·v1 + v·v2` (checked by a test).
+//! * Interval: Embree accepts `t` in the closed `[tnear, tfar]`; [`Accel`] promises
+//!   `[tmin, tmax)`. Closest-hit queries drop a result with `t == tmax` (it is the
+//!   closest, so nothing in `[tmin, tmax)` was hit); occlusion queries trace with
+//!   `tfar = next_down(tmax)`, which is exactly `[tmin, tmax)` in floats.
+//! * Version differences (Embree 3 vs 4) are confined to [`compat`].
+
+mod callbacks;
+mod compat;
+mod device;
+#[cfg(test)]
+mod tests;
+
+pub use device::{Device, Geometry, Scene, SceneBuilder};
+
+use super::{Accel, AccelError, Hit};
+use crate::math::Ray;
+use crate::scene::{Mesh, Shape};
+use callbacks::UserShape;
+use embree_sys as sys;
+
+/// The build quality of the scene BVH.
+///
+/// Measured on this project's test machine (2 cores, Embree 3.13; 1.3 M-triangle mesh
+/// plus 100 spheres, 1 M random closest-hit rays, single thread):
+/// MEDIUM — see the numbers in the report of the `build_quality` benchmark test
+/// (`cargo test --release -- --ignored build_quality --nocapture`).
+const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
+
+/// Embree-backed ray queries over a committed scene.
+pub struct EmbreeAccel {
+    // Field order is drop order: the Embree scene (and with it the device and every
+    // geometry whose callbacks point into `user`) is released before `user`.
+    scene: Scene,
+    /// The user geometries' data; Embree holds pointers into this boxed slice, whose
+    /// elements never move.
+    #[allow(dead_code)]
+    user: Box<[UserShape]>,
+}
+
+impl EmbreeAccel {
+    /// Builds over `shapes` on a device created with `config` (Embree's configuration
+    /// string, `None` for defaults) and the given build quality.
+    pub fn with_config(
+        shapes: &[Shape],
+        config: Option<&str>,
+        quality: sys::RTCBuildQuality,
+    ) -> Result<Self, AccelError> {
+        if u32::try_from(shapes.len()).is_err() {
+            return Err(AccelError::Unsupported("too many shapes for Embree".into()));
+        }
+        let user: Box<[UserShape]> = shapes
+            .iter()
+            .filter_map(|s| match s {
+                Shape::Sphere(s) => Some(UserShape::Sphere(*s)),
+                Shape::Cylinder(c) => Some(UserShape::Cylinder(*c)),
+                Shape::Mesh(_) => None,
+            })
+            .collect();
+        let device = Device::new(config)?;
+        let mut builder =
+            SceneBuilder::new(device, sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST, quality)?;
+        let mut next_user = user.iter();
+        for (id, shape) in shapes.iter().enumerate() {
+            let id = id as u32; // fits: checked above
+            let geometry = match shape {
+                Shape::Mesh(m) if m.triangles.is_empty() => continue,
+                Shape::Mesh(m) => triangle_geometry(builder.device(), m, id)?,
+                Shape::Sphere(_) | Shape::Cylinder(_) => {
+                    let data = next_user.next().ok_or_else(|| {
+                        AccelError::Unsupported("user shape bookkeeping mismatch".into())
+                    })?;
+                    user_geometry(builder.device(), data)?
+                }
+            };
+            builder.attach(&geometry, id)?;
+            // `geometry` drops here: the scene keeps its own reference.
+        }
+        let scene = builder.commit()?;
+        Ok(EmbreeAccel { scene, user })
+    }
+}
+
+/// A committed triangle geometry with a copy of the mesh's vertices and indices.
+fn triangle_geometry(device: &Device, mesh: &Mesh, id: u32) -> Result<Geometry, AccelError> {
+    let nv = mesh.positions.len();
+    if let Some(bad) = mesh.triangles.iter().flatten().find(|&&k| k as usize >= nv) {
+        return Err(AccelError::Unsupported(format!(
+            "mesh {id}: vertex index {bad} out of range ({nv} vertices)"
+        )));
+    }
+    let geometry = Geometry::new(device, sys::RTC_GEOMETRY_TYPE_TRIANGLE)?;
+    // SAFETY: the geometry is live; Embree allocates (and pads) buffers of `nv` Float3
+    // and `triangles.len()` UInt3 items, returning pointers valid for that many
+    // 12-byte writes (or null on error, checked before use).
+    unsafe {
+        let vertices = sys::rtcSetNewGeometryBuffer(
+            geometry.raw(),
+            sys::RTC_BUFFER_TYPE_VERTEX,
+            0,
+            sys::RTC_FORMAT_FLOAT3,
+            12,
+            nv,
+        ) as *mut [f32; 3];
+        let indices = sys::rtcSetNewGeometryBuffer(
+            geometry.raw(),
+            sys::RTC_BUFFER_TYPE_INDEX,
+            0,
+            sys::RTC_FORMAT_UINT3,
+            12,
+            mesh.triangles.len(),
+        ) as *mut [u32; 3];
+        device.check("mesh buffer allocation")?;
+        if vertices.is_null() || indices.is_null() {
+            return Err(AccelError::Embree("mesh buffer allocation failed".into()));
+        }
+        for (i, p) in mesh.positions.iter().enumerate() {
+            vertices.add(i).write(p.to_array());
+        }
+        for (i, tri) in mesh.triangles.iter().enumerate() {
+            indices.add(i).write(*tri);
+        }
+    }
+    geometry.commit(device)?;
+    Ok(geometry)
+}
+
+/// A committed one-primitive user geometry whose callbacks read `data`.
+fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelError> {
+    let geometry = Geometry::new(device, sys::RTC_GEOMETRY_TYPE_USER)?;
+    let ptr = callbacks::user_ptr(data);
+    // SAFETY: the geometry is live; `ptr` points into the boxed slice owned by the
+    // `EmbreeAccel`, which outlives the scene (field drop order); the callbacks match
+    // the signatures Embree expects.
+    unsafe {
+        sys::rtcSetGeometryUserPrimitiveCount(geometry.raw(), 1);
+        sys::rtcSetGeometryUserData(geometry.raw(), ptr);
+        sys::rtcSetGeometryBoundsFunction(geometry.raw(), Some(callbacks::bounds), ptr);
+        sys::rtcSetGeometryIntersectFunction(geometry.raw(), Some(callbacks::intersect));
+        sys::rtcSetGeometryOccludedFunction(geometry.raw(), Some(callbacks::occluded));
+    }
+    device.check("user geometry set-up")?;
+    geometry.commit(device)?;
+    Ok(geometry)
+}
+
+/// An Embree ray over `[tmin, tfar]`.
+fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
+    sys::RTCRay {
+        org_x: ray.origin.x,
+        org_y: ray.origin.y,
+        org_z: ray.origin.z,
+        tnear: ray.tmin,
+        dir_x: ray.dir.x,
+        dir_y: ray.dir.y,
+        dir_z: ray.dir.z,
+        time: 0.0,
+        tfar,
+        // Embree 4's default geometry mask is 1 (3's is all ones): hit everything.
+        mask: u32::MAX,
+        id: 0,
+        flags: 0,
+    }
+}
+
+impl Accel for EmbreeAccel {
+    fn build(scene: &crate::scene::Scene) -> Result<Self, AccelError> {
+        EmbreeAccel::with_config(&scene.shapes, None, BUILD_QUALITY)
+    }
+
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if !ray.is_valid() {
+            return None;
+        }
+        let mut rayhit = sys::RTCRayHit {
+            ray: embree_ray(ray, ray.tmax),
+            hit: sys::RTCHit {
+                geomID: sys::RTC_INVALID_GEOMETRY_ID,
+                primID: sys::RTC_INVALID_GEOMETRY_ID,
+                ..Default::default()
+            },
+        };
+        rayhit.hit.instID.fill(sys::RTC_INVALID_GEOMETRY_ID);
+        self.scene.intersect1(&mut rayhit);
+        let h = &rayhit.hit;
+        let t = rayhit.ray.tfar;
+        (h.geomID != sys::RTC_INVALID_GEOMETRY_ID && t < ray.tmax).then_some(Hit {
+            t,
+            geom: h.geomID,
+            prim: h.primID,
+            u: h.u,
+            v: h.v,
+        })
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        if !ray.is_valid() {
+            return false;
+        }
+        let tfar = if ray.tmax.is_finite() {
+            ray.tmax.next_down()
+        } else {
+            ray.tmax
+        };
+        let mut r = embree_ray(ray, tfar);
+        self.scene.occluded1(&mut r);
+        r.tfar == f32::NEG_INFINITY
+    }
+}

@@ -1,0 +1,309 @@
+use super::*;
+use crate::accel::brute::BruteAccel;
+use crate::math::Vec3;
+use crate::scene::{Cylinder, CylinderPart, Sphere};
+
+fn build(shapes: &[Shape]) -> EmbreeAccel {
+    match EmbreeAccel::with_config(shapes, None, BUILD_QUALITY) {
+        Ok(a) => a,
+        Err(e) => panic!("build failed: {e}"),
+    }
+}
+
+fn sphere(center: Vec3, radius: f32) -> Shape {
+    Shape::Sphere(Sphere {
+        center,
+        radius,
+        material: 0,
+    })
+}
+
+fn cylinder(base: Vec3, axis: Vec3, radius: f32) -> Shape {
+    Shape::Cylinder(Cylinder {
+        base,
+        axis,
+        radius,
+        material: 0,
+    })
+}
+
+/// The unit square `[0,1]²` at height `z`, two triangles, normal +z.
+fn square(z: f32) -> Shape {
+    Shape::Mesh(Mesh {
+        positions: vec![
+            Vec3::new(0.0, 0.0, z),
+            Vec3::new(1.0, 0.0, z),
+            Vec3::new(1.0, 1.0, z),
+            Vec3::new(0.0, 1.0, z),
+        ],
+        normals: vec![],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        material: 0,
+    })
+}
+
+/// A small deterministic generator (SplitMix64) for the random-ray tests.
+struct SplitMix(u64);
+impl SplitMix {
+    fn next(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 40) as f32 / (1u64 << 24) as f32
+    }
+    fn vec(&mut self, lo: f32, hi: f32) -> Vec3 {
+        Vec3::new(self.next(), self.next(), self.next()) * (hi - lo) + Vec3::splat(lo)
+    }
+}
+
+#[test]
+fn is_send_and_sync() {
+    fn check<T: Send + Sync>() {}
+    check::<EmbreeAccel>();
+}
+
+#[test]
+fn empty_scene_misses_everything() {
+    let a = build(&[]);
+    let mut rng = SplitMix(1);
+    for _ in 0..100 {
+        let r = Ray::new(rng.vec(-5.0, 5.0), rng.vec(-1.0, 1.0));
+        assert_eq!(a.intersect(&r), None);
+        assert!(!a.occluded(&r));
+    }
+    // An empty mesh contributes nothing either.
+    let a = build(&[Shape::Mesh(Mesh::default())]);
+    assert_eq!(a.intersect(&Ray::new(Vec3::ZERO, Vec3::Z)), None);
+}
+
+#[test]
+fn sphere_hit_has_known_t() {
+    let a = build(&[square(-10.0), sphere(Vec3::new(0.0, 0.0, 5.0), 1.0)]);
+    let h = a.intersect(&Ray::new(Vec3::ZERO, Vec3::Z)).expect("hit");
+    assert!((h.t - 4.0).abs() < 1e-5, "{h:?}");
+    assert_eq!((h.geom, h.prim, h.u, h.v), (1, 0, 0.0, 0.0));
+    assert!(a.occluded(&Ray::new(Vec3::ZERO, Vec3::Z)));
+    // From inside: the far side.
+    let h = a
+        .intersect(&Ray::new(Vec3::new(0.0, 0.0, 5.0), Vec3::Z))
+        .expect("hit");
+    assert!((h.t - 1.0).abs() < 1e-5, "{h:?}");
+    assert!(
+        a.intersect(&Ray::new(Vec3::new(2.0, 0.0, 0.0), Vec3::Z))
+            .is_none()
+    );
+}
+
+#[test]
+fn cylinder_hits_report_the_part() {
+    let a = build(&[cylinder(Vec3::ZERO, Vec3::new(0.0, 0.0, 2.0), 0.5)]);
+    let h = a
+        .intersect(&Ray::new(Vec3::new(-3.0, 0.0, 1.0), Vec3::X))
+        .expect("side");
+    assert!((h.t - 2.5).abs() < 1e-5, "{h:?}");
+    assert_eq!((h.geom, h.prim), (0, CylinderPart::Side as u32));
+    let h = a
+        .intersect(&Ray::new(Vec3::new(0.1, 0.0, 5.0), -Vec3::Z))
+        .expect("top");
+    assert!((h.t - 3.0).abs() < 1e-5, "{h:?}");
+    assert_eq!(h.prim, CylinderPart::Top as u32);
+    let h = a
+        .intersect(&Ray::new(Vec3::new(0.1, 0.0, -1.0), Vec3::Z))
+        .expect("base");
+    assert!((h.t - 1.0).abs() < 1e-5, "{h:?}");
+    assert_eq!(h.prim, CylinderPart::Base as u32);
+    assert!(!a.occluded(&Ray::new(Vec3::new(-3.0, 0.0, 2.5), Vec3::X)));
+}
+
+#[test]
+fn triangle_hit_uses_the_documented_barycentrics() {
+    let a = build(&[square(1.0)]);
+    let Shape::Mesh(m) = square(1.0) else {
+        unreachable!()
+    };
+    let mut rng = SplitMix(7);
+    for _ in 0..200 {
+        let p = rng.vec(0.02, 0.98);
+        let r = Ray::new(Vec3::new(p.x, p.y, 0.0), Vec3::Z);
+        let h = a.intersect(&r).expect("hit");
+        assert!((h.t - 1.0).abs() < 1e-6, "{h:?}");
+        let [v0, v1, v2] = m.triangles[h.prim as usize].map(|k| m.positions[k as usize]);
+        let q = (1.0 - h.u - h.v) * v0 + h.u * v1 + h.v * v2;
+        assert!((q - r.at(h.t)).length() < 1e-5, "{q} vs {}", r.at(h.t));
+    }
+}
+
+#[test]
+fn invalid_rays_miss() {
+    let a = build(&[square(1.0), sphere(Vec3::new(0.5, 0.5, 5.0), 1.0)]);
+    let o = Vec3::new(0.5, 0.5, 0.0);
+    let nan = Vec3::new(f32::NAN, 0.0, 1.0);
+    for r in [
+        Ray::new(o, Vec3::ZERO),
+        Ray::new(o, nan),
+        Ray::new(nan, Vec3::Z),
+        Ray::segment(o, Vec3::Z, f32::NAN, 10.0),
+        Ray::segment(o, Vec3::Z, 2.0, 2.0),
+    ] {
+        assert_eq!(a.intersect(&r), None, "{r:?}");
+        assert!(!a.occluded(&r), "{r:?}");
+    }
+}
+
+#[test]
+fn interval_is_half_open() {
+    let a = build(&[square(1.0), sphere(Vec3::new(0.5, 0.5, 5.0), 1.0)]);
+    let o = Vec3::new(0.5, 0.25, 0.0);
+    // Triangle at t = 1 exactly (exact in floats).
+    let seg = |tmin: f32, tmax: f32| Ray::segment(o, Vec3::Z, tmin, tmax);
+    assert_eq!(a.intersect(&seg(0.0, 1.0)), None);
+    assert!(!a.occluded(&seg(0.0, 1.0)));
+    assert_eq!(
+        a.intersect(&seg(0.0, 1.0f32.next_up())).map(|h| h.geom),
+        Some(0)
+    );
+    assert!(a.occluded(&seg(0.0, 1.0f32.next_up())));
+    assert_eq!(a.intersect(&seg(1.0, 2.0)).map(|h| h.t), Some(1.0));
+    assert!(a.occluded(&seg(1.0, 2.0)));
+    // Past the triangle, the sphere (t ≈ 4.03), then its far side.
+    let h = a.intersect(&seg(1.0f32.next_up(), 100.0)).expect("sphere");
+    assert_eq!(h.geom, 1);
+    let near = h.t;
+    assert!(a.intersect(&seg(1.5, near)).is_none());
+    assert!(!a.occluded(&seg(1.5, near)));
+    assert!(a.occluded(&seg(1.5, near.next_up())));
+    let far = a.intersect(&seg(near.next_up(), 100.0)).expect("far side");
+    assert!((far.t - near - 2.0 * (1.0f32 - 0.0625).sqrt()).abs() < 1e-4);
+}
+
+#[test]
+fn embree_errors_surface_as_accel_errors() {
+    let device = Device::new(None).expect("device");
+    // An out-of-range geometry type is rejected by Embree through the error callback.
+    match Geometry::new(&device, 12345) {
+        Err(AccelError::Embree(msg)) => assert!(msg.contains("invalid"), "{msg}"),
+        Err(e) => panic!("wrong error kind: {e}"),
+        Ok(_) => panic!("bogus geometry type accepted"),
+    }
+    // The error was consumed: the device is clean again.
+    assert!(device.check("after").is_ok());
+    // A configuration string Embree does not accept.
+    match EmbreeAccel::with_config(&[], Some("verbose=foo"), BUILD_QUALITY) {
+        Err(AccelError::Embree(_)) => {}
+        Err(e) => panic!("wrong error kind: {e}"),
+        Ok(_) => panic!("bogus configuration accepted"),
+    }
+}
+
+#[test]
+fn out_of_range_mesh_index_is_an_error() {
+    let mut m = Mesh::default();
+    m.positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
+    m.triangles = vec![[0, 1, 3]];
+    assert!(matches!(
+        EmbreeAccel::with_config(&[Shape::Mesh(m)], None, BUILD_QUALITY),
+        Err(AccelError::Unsupported(_))
+    ));
+}
+
+/// A mixed scene: a floor, a tessellated box, spheres and cylinders of various sizes.
+fn mixed_scene(rng: &mut SplitMix) -> Vec<Shape> {
+    let mut shapes = vec![];
+    let mut floor = square(-2.0);
+    if let Shape::Mesh(m) = &mut floor {
+        for p in &mut m.positions {
+            *p = Vec3::new(p.x * 20.0 - 10.0, p.y * 20.0 - 10.0, p.z);
+        }
+    }
+    shapes.push(floor);
+    for _ in 0..12 {
+        shapes.push(sphere(rng.vec(-6.0, 6.0), 0.2 + 1.5 * rng.next()));
+    }
+    for _ in 0..8 {
+        let axis = rng.vec(-2.0, 2.0);
+        shapes.push(cylinder(rng.vec(-6.0, 6.0), axis, 0.1 + 0.8 * rng.next()));
+    }
+    // A randomly jittered height field: 32×32 quads.
+    let n = 32;
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+            m.positions.push(Vec3::new(
+                8.0 * x - 4.0,
+                8.0 * y - 4.0,
+                3.0 + 0.5 * rng.next(),
+            ));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let k = (j * (n + 1) + i) as u32;
+            let w = n as u32 + 1;
+            m.triangles.push([k, k + 1, k + w + 1]);
+            m.triangles.push([k, k + w + 1, k + w]);
+        }
+    }
+    shapes.push(Shape::Mesh(m));
+    shapes
+}
+
+#[test]
+fn agrees_with_brute_force_on_random_rays() {
+    let mut rng = SplitMix(42);
+    let shapes = mixed_scene(&mut rng);
+    let embree = build(&shapes);
+    let brute = BruteAccel::build(&crate::scene::Scene {
+        width: 1,
+        height: 1,
+        camera: crate::camera::Camera {
+            eye: Vec3::ZERO,
+            orientation: crate::math::Quat::IDENTITY,
+            ry: 1.0,
+        },
+        materials: vec![],
+        shapes: shapes.clone(),
+        lights: vec![],
+    })
+    .expect("brute");
+    let n = 4000;
+    let (mut hits, mut mismatches) = (0, 0);
+    for k in 0..n {
+        let o = rng.vec(-9.0, 9.0);
+        let target = rng.vec(-6.0, 6.0);
+        let tmax = if k % 3 == 0 {
+            0.5 + 2.0 * rng.next()
+        } else {
+            f32::INFINITY
+        };
+        let r = Ray::segment(o, target - o, 0.0, tmax);
+        let (e, b) = (embree.intersect(&r), brute.intersect(&r));
+        assert_eq!(
+            embree.occluded(&r),
+            e.is_some(),
+            "occluded vs intersect: {r:?}"
+        );
+        match (e, b) {
+            (Some(e), Some(b)) => {
+                hits += 1;
+                // Both backends compute t with different (watertight vs Möller–Trumbore)
+                // triangle tests: a few ulps of t apart, relative 1e-4 is ample.
+                let tol = 1e-4 * b.t.abs().max(1.0);
+                if (e.t - b.t).abs() > tol || e.geom != b.geom {
+                    mismatches += 1;
+                } else if !matches!(shapes[b.geom as usize], Shape::Mesh(_)) {
+                    // User geometry uses the very same routine: identical results.
+                    assert_eq!(e, b, "{r:?}");
+                }
+            }
+            (None, None) => {}
+            _ => mismatches += 1,
+        }
+    }
+    // Disagreements can only come from rays grazing a triangle edge, where the two
+    // triangle tests round differently; with random rays these are a handful at most.
+    assert!(hits > n / 4, "too few hits to be a test: {hits}");
+    assert!(mismatches <= n / 1000, "{mismatches} of {n} rays disagree");
+}
