@@ -25,12 +25,16 @@ use crate::scene::{Mesh, Shape};
 use callbacks::UserShape;
 use embree_sys as sys;
 
-/// The build quality of the scene BVH.
+/// The build quality of the scene BVH: MEDIUM.
 ///
-/// Measured on this project's test machine (2 cores, Embree 3.13; 1.3 M-triangle mesh
-/// plus 100 spheres, 1 M random closest-hit rays, single thread):
-/// MEDIUM — see the numbers in the report of the `build_quality` benchmark test
-/// (`cargo test --release -- --ignored build_quality --nocapture`).
+/// Measured with `build_quality_timing` (`cargo test --release -- --ignored
+/// build_quality --nocapture`): 1.18 M triangles (a wavy height field and a soup of
+/// small random triangles) plus 20 spheres/cylinders, 1 M incoherent closest-hit and
+/// occlusion rays on one thread, Embree 3.13 on a busy 2-core machine, three alternating
+/// rounds each: build 0.81–0.85 s (MEDIUM) vs 0.82–0.98 s (HIGH); intersect
+/// 0.38–0.41 vs 0.30–0.40 Mrays/s; occluded 0.87–0.92 vs 0.69–0.88 Mrays/s. HIGH gave
+/// no measurable trace speed-up for its (slightly) longer builds and larger memory, so
+/// the default MEDIUM it is.
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
 
 /// Embree-backed ray queries over a committed scene.

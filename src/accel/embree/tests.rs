@@ -307,3 +307,73 @@ fn agrees_with_brute_force_on_random_rays() {
     assert!(hits > n / 4, "too few hits to be a test: {hits}");
     assert!(mismatches <= n / 1000, "{mismatches} of {n} rays disagree");
 }
+
+/// Build time and single-thread trace rate for MEDIUM vs HIGH build quality
+/// (`cargo test --release -- --ignored build_quality --nocapture`).
+#[test]
+#[ignore = "timing measurement, run by hand"]
+fn build_quality_timing() {
+    use std::time::Instant;
+    let mut rng = SplitMix(3);
+    let mut shapes = mixed_scene(&mut rng);
+    // A 700×700-quad wavy height field (980 k triangles) and 200 k random small triangles.
+    let n = 700;
+    let mut m = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, y) = (i as f32 / n as f32, j as f32 / n as f32);
+            let h = (x * 40.0).sin() * (y * 30.0).cos() * 0.3 + 0.05 * rng.next();
+            m.positions
+                .push(Vec3::new(20.0 * x - 10.0, 20.0 * y - 10.0, h - 1.0));
+        }
+    }
+    let w = n as u32 + 1;
+    for j in 0..n as u32 {
+        for i in 0..n as u32 {
+            let k = j * w + i;
+            m.triangles.push([k, k + 1, k + w + 1]);
+            m.triangles.push([k, k + w + 1, k + w]);
+        }
+    }
+    shapes.push(Shape::Mesh(m));
+    let mut soup = Mesh::default();
+    for t in 0..200_000u32 {
+        let c = rng.vec(-8.0, 8.0);
+        for _ in 0..3 {
+            soup.positions.push(c + rng.vec(-0.05, 0.05));
+        }
+        soup.triangles.push([3 * t, 3 * t + 1, 3 * t + 2]);
+    }
+    shapes.push(Shape::Mesh(soup));
+    let rays: Vec<Ray> = (0..1_000_000)
+        .map(|_| {
+            let o = rng.vec(-9.0, 9.0) + Vec3::new(0.0, 0.0, 6.0);
+            Ray::new(o, rng.vec(-8.0, 8.0) - o)
+        })
+        .collect();
+    // One warm-up build (thread pool start-up, page faults), then alternate the two.
+    drop(EmbreeAccel::with_config(&shapes, None, BUILD_QUALITY).expect("build"));
+    let qualities = [
+        ("MEDIUM", sys::RTC_BUILD_QUALITY_MEDIUM),
+        ("HIGH", sys::RTC_BUILD_QUALITY_HIGH),
+    ];
+    for round in 0..6 {
+        let (name, q) = qualities[round % 2];
+        let t0 = Instant::now();
+        let a = EmbreeAccel::with_config(&shapes, None, q).expect("build");
+        let build = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let hits = rays.iter().filter(|r| a.intersect(r).is_some()).count();
+        let trace = t0.elapsed().as_secs_f64();
+        let t0 = Instant::now();
+        let occ = rays.iter().filter(|r| a.occluded(r)).count();
+        let occl = t0.elapsed().as_secs_f64();
+        assert_eq!(hits, occ);
+        println!(
+            "{name}: build {:.0} ms, intersect {:.2} Mrays/s, occluded {:.2} Mrays/s ({hits} hits)",
+            build * 1e3,
+            rays.len() as f64 / trace / 1e6,
+            rays.len() as f64 / occl / 1e6,
+        );
+    }
+}
