@@ -199,9 +199,11 @@ fn embree_errors_surface_as_accel_errors() {
 
 #[test]
 fn out_of_range_mesh_index_is_an_error() {
-    let mut m = Mesh::default();
-    m.positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y];
-    m.triangles = vec![[0, 1, 3]];
+    let m = Mesh {
+        positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
+        triangles: vec![[0, 1, 3]],
+        ..Default::default()
+    };
     assert!(matches!(
         EmbreeAccel::with_config(&[Shape::Mesh(m)], None, BUILD_QUALITY),
         Err(AccelError::Unsupported(_))
