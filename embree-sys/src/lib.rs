@@ -10,8 +10,8 @@
 //! version in use.
 
 #![deny(unsafe_op_in_unsafe_fn)]
-#![allow(non_upper_case_globals, non_camel_case_types, non_snake_case)]
-#![allow(clippy::all, rustdoc::all, missing_docs)]
+// The helpers keep the C names of the functions they mirror.
+#![allow(non_snake_case)]
 
 mod bindings {
     #![allow(non_upper_case_globals, non_camel_case_types, non_snake_case)]

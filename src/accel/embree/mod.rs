@@ -43,7 +43,7 @@ pub struct EmbreeAccel {
     // geometry whose callbacks point into `user`) is released before `user`.
     scene: Scene,
     /// The user geometries' data; Embree holds pointers into this boxed slice, whose
-    /// elements never move.
+    /// elements never move. Never read from Rust, only kept alive.
     #[allow(dead_code)]
     user: Box<[UserShape]>,
 }
