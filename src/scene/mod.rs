@@ -4,9 +4,21 @@
 //! `scene/` knows no backend: backends (`accel/`) build from [`Scene::shapes`] and report
 //! hits in the vocabulary defined here.
 
+mod bundled;
+mod error;
+pub mod mesh;
+mod scale;
+mod scn;
 mod shape;
+mod source;
+mod summary;
 
+pub use bundled::{analytic_scene, bundled_test_scene};
+pub use error::SceneError;
+pub use scale::{scale_scene, write_scale_series};
+pub use scn::{LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, box_mesh, load_scene, parse_scene};
 pub use shape::{Cylinder, CylinderPart, Mesh, Shape, Sphere};
+pub use source::{DiskMeshes, MemoryMeshes, MeshSource};
 
 use crate::camera::Camera;
 use crate::material::Material;

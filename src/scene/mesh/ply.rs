@@ -1,0 +1,205 @@
+//! PLY meshes (ASCII, binary little and big endian) through `ply-rs-bw`.
+//!
+//! Reads the `vertex` element's `x y z` (any numeric type, usually float or double) and
+//! optional `nx ny nz`, and the `face` element's `vertex_indices` (or `vertex_index`)
+//! list of any integer type; polygons are triangulated as fans. Other elements and
+//! properties are skipped.
+
+use super::{MeshData, fan};
+use crate::math::Vec3;
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{Property, PropertyAccess, PropertyAccessResult};
+use std::io::Cursor;
+
+/// One `vertex` element.
+#[derive(Default)]
+struct Vertex {
+    p: [f32; 3],
+    n: [f32; 3],
+}
+
+impl PropertyAccess for Vertex {
+    fn new() -> Self {
+        Vertex::default()
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        let slot = match name {
+            "x" => &mut self.p[0],
+            "y" => &mut self.p[1],
+            "z" => &mut self.p[2],
+            "nx" => &mut self.n[0],
+            "ny" => &mut self.n[1],
+            "nz" => &mut self.n[2],
+            _ => return PropertyAccessResult::Ignored,
+        };
+        match property.to_f32_lossy() {
+            Some(v) => {
+                *slot = v;
+                PropertyAccessResult::Set
+            }
+            None => PropertyAccessResult::UnsupportedType,
+        }
+    }
+}
+
+/// One `face` element: up to four indices inline (no allocation kept per face), longer
+/// polygons in `rest`.
+#[derive(Default)]
+struct Face {
+    len: u32,
+    inline: [u32; 4],
+    rest: Vec<u32>,
+    /// A negative or non-integer index was read.
+    bad: bool,
+}
+
+impl Face {
+    fn indices(&self) -> &[u32] {
+        if self.rest.is_empty() {
+            &self.inline[..self.len as usize]
+        } else {
+            &self.rest
+        }
+    }
+}
+
+impl PropertyAccess for Face {
+    fn new() -> Self {
+        Face::default()
+    }
+
+    fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
+        if name != "vertex_indices" && name != "vertex_index" {
+            return PropertyAccessResult::Ignored;
+        }
+        match property.to_u32_list() {
+            Some(list) if list.len() <= 4 => {
+                self.len = list.len() as u32;
+                self.inline[..list.len()].copy_from_slice(&list);
+            }
+            Some(list) => {
+                self.len = list.len().min(u32::MAX as usize) as u32;
+                self.rest = list;
+            }
+            None => self.bad = true,
+        }
+        PropertyAccessResult::Set
+    }
+}
+
+/// An element nobody reads (its bytes still have to be consumed).
+struct Skip;
+
+impl PropertyAccess for Skip {
+    fn new() -> Self {
+        Skip
+    }
+}
+
+/// Parses a PLY file.
+pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
+    let err = |e: ply_rs_bw::parser::ParseError| format!("mesh '{name}': corrupt PLY file: {e}");
+    let mut reader = Reader::new(Cursor::new(bytes));
+    let header = Parser::<Skip>::new()
+        .read_header(&mut reader)
+        .map_err(err)?;
+
+    let Some(vdef) = header.elements.get("vertex") else {
+        return Err(format!(
+            "mesh '{name}': no 'vertex' element (expected a PLY mesh with vertex and face elements)"
+        ));
+    };
+    if !["x", "y", "z"]
+        .iter()
+        .all(|p| vdef.properties.contains_key(*p))
+    {
+        return Err(format!(
+            "mesh '{name}': the vertex element lacks x, y or z (expected properties x y z)"
+        ));
+    }
+    let has_normals = ["nx", "ny", "nz"]
+        .iter()
+        .all(|p| vdef.properties.contains_key(*p));
+    let Some(fdef) = header.elements.get("face") else {
+        return Err(format!(
+            "mesh '{name}': no 'face' element (expected a PLY mesh with vertex and face elements)"
+        ));
+    };
+    if !fdef.properties.contains_key("vertex_indices")
+        && !fdef.properties.contains_key("vertex_index")
+    {
+        return Err(format!(
+            "mesh '{name}': the face element has no vertex_indices list (expected 'property list uchar int vertex_indices')"
+        ));
+    }
+    if vdef.count > u32::MAX as usize {
+        return Err(format!(
+            "mesh '{name}': {} vertices (expected at most {})",
+            vdef.count,
+            u32::MAX
+        ));
+    }
+
+    let mut vertices = Vec::new();
+    let mut faces = Vec::new();
+    for (key, def) in &header.elements {
+        match key.as_str() {
+            "vertex" => {
+                vertices = Parser::<Vertex>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(err)?;
+            }
+            "face" => {
+                faces = Parser::<Face>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(err)?;
+            }
+            _ => {
+                Parser::<Skip>::new()
+                    .read_payload_for_element(&mut reader, def, &header)
+                    .map_err(err)?;
+            }
+        }
+    }
+
+    let mut data = MeshData {
+        positions: Vec::with_capacity(vertices.len()),
+        normals: Vec::new(),
+        triangles: Vec::with_capacity(faces.len()),
+    };
+    for (i, v) in vertices.iter().enumerate() {
+        let p = Vec3::from_array(v.p);
+        if !p.is_finite() {
+            return Err(format!(
+                "mesh '{name}': vertex {i} has a coordinate that is not finite (expected finite numbers)"
+            ));
+        }
+        data.positions.push(p);
+    }
+    if has_normals {
+        data.normals = vertices.iter().map(|v| Vec3::from_array(v.n)).collect();
+    }
+    let n = data.positions.len();
+    for (i, f) in faces.iter().enumerate() {
+        if f.bad {
+            return Err(format!(
+                "mesh '{name}': face {i} has a negative or non-integer vertex index (expected indices 0..{n})"
+            ));
+        }
+        let idx = f.indices();
+        if idx.len() < 3 {
+            return Err(format!(
+                "mesh '{name}': face {i} has {} vertices (expected at least 3)",
+                idx.len()
+            ));
+        }
+        if let Some(&k) = idx.iter().find(|&&k| k as usize >= n) {
+            return Err(format!(
+                "mesh '{name}': face {i} uses vertex {k}, out of range (the file has {n} vertices)"
+            ));
+        }
+        fan(idx, &mut data.triangles);
+    }
+    Ok(data)
+}

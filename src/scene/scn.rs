@@ -1,0 +1,559 @@
+//! The `.scn` scene format: one command per line, whitespace-separated tokens.
+//!
+//! ```text
+//! screen W H                          image size; required; 1..=16384 per side and at most
+//!                                     2^26 pixels (64 Mpixel) in all
+//! camera x y z ry [orientation]       eye, tan(vertical fov / 2); required
+//! ambient r g b                       ignored (a path tracer computes indirect light); noted
+//! brdf kd(3) ks(3) alpha [kt(3) ior]  the current material becomes Lambertian with albedo kd
+//! light r g b                         the current material emits radiance (r, g, b)
+//! sphere cx cy cz r                   a sphere (a light if the material emits)
+//! box cx cy cz dx dy dz               axis-aligned box from c to c + d (12 triangles)
+//! cylinder bx by bz ax ay az r        capped cylinder from b to b + a
+//! mesh FILE tx ty tz s [orientation]  OBJ or PLY, placed by translate(t)·scale(s)·rotate
+//! ```
+//!
+//! An orientation is a sequence of `x DEG`, `y DEG`, `z DEG`, `q W X Y Z` (normalised) and
+//! `a DEG AX AY AZ` (angle about an axis), composed left to right (`q = q · next`) from
+//! the identity. A token starting with `#` begins a comment that runs to the end of the
+//! line; blank lines are skipped; a UTF-8 byte order mark and CRLF line ends are accepted.
+//! Shapes use the current material (before any `brdf`: Lambertian, Kd 0.5). Only spheres
+//! may be lights. Mesh files are found relative to the scene file's folder; their normals,
+//! if the file has any, give smooth shading, otherwise the mesh is flat shaded. Anything
+//! unexpected is a [`SceneError`]; non-fatal remarks are returned as notes.
+
+use super::error::SceneError;
+use super::mesh::{self, Placement};
+use super::source::{DiskMeshes, MeshSource};
+use super::{Cylinder, Mesh, Scene, Shape, Sphere, SphereLight};
+use crate::camera::Camera;
+use crate::material::Material;
+use crate::math::{Quat, Vec3};
+use std::path::Path;
+
+/// Largest image side accepted by `screen`.
+pub const MAX_SCREEN_SIDE: u64 = 16384;
+/// Largest pixel count accepted by `screen` (2^26 = 64 Mpixel).
+pub const MAX_SCREEN_PIXELS: u64 = 1 << 26;
+
+/// A parsed scene with the remarks made while reading it.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    pub scene: Scene,
+    /// Non-fatal remarks, one line each (`FILE:LINE: note: …`), for the user to see.
+    pub notes: Vec<String>,
+    /// Where the scene came from: the path or name it was loaded under.
+    pub source: String,
+}
+
+/// Reads and parses a `.scn` file; mesh files are read from disk relative to its folder.
+pub fn load_scene(path: &Path) -> Result<LoadedScene, SceneError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| {
+        SceneError::new(
+            &name,
+            0,
+            format!("cannot read the scene file: {e} (expected a readable .scn file)"),
+        )
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        SceneError::new(
+            &name,
+            line,
+            "the line is not UTF-8 text (expected a text file)",
+        )
+    })?;
+    let base = path.parent().unwrap_or(Path::new(""));
+    parse_scene(&name, &text, base, &DiskMeshes)
+}
+
+/// Parses scene text. `name` is used in messages, `base` is the folder mesh paths are
+/// relative to, and `files` supplies the mesh files.
+pub fn parse_scene(
+    name: &str,
+    text: &str,
+    base: &Path,
+    files: &dyn MeshSource,
+) -> Result<LoadedScene, SceneError> {
+    let mut p = SceneParser {
+        name,
+        base,
+        files,
+        line: 0,
+        screen: None,
+        camera: None,
+        materials: Vec::new(),
+        current: Material::default(),
+        current_index: None,
+        current_line: 0,
+        shapes: Vec::new(),
+        lights: Vec::new(),
+        notes: Vec::new(),
+        ambient_noted: false,
+    };
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    for (i, line) in text.lines().enumerate() {
+        p.line = i + 1;
+        let tokens: Vec<&str> = line
+            .split_whitespace()
+            .take_while(|t| !t.starts_with('#'))
+            .collect();
+        if let Some((&cmd, args)) = tokens.split_first() {
+            p.command(cmd, args)
+                .map_err(|m| SceneError::new(name, p.line, m))?;
+        }
+    }
+    p.finish()
+}
+
+/// The parser's state between lines.
+struct SceneParser<'a> {
+    name: &'a str,
+    base: &'a Path,
+    files: &'a dyn MeshSource,
+    line: usize,
+    screen: Option<(u32, u32, usize)>,
+    camera: Option<(Camera, usize)>,
+    materials: Vec<Material>,
+    /// The material the next shape gets; pushed to `materials` on first use.
+    current: Material,
+    current_index: Option<u32>,
+    /// Line of the `brdf` / `light` that set `current` (0: the default).
+    current_line: usize,
+    shapes: Vec<Shape>,
+    lights: Vec<SphereLight>,
+    notes: Vec<String>,
+    ambient_noted: bool,
+}
+
+type Msg = String;
+
+impl SceneParser<'_> {
+    fn command(&mut self, cmd: &str, args: &[&str]) -> Result<(), Msg> {
+        match cmd {
+            "screen" => self.screen(args),
+            "camera" => {
+                let v = numbers(cmd, args, &["x", "y", "z", "ry"], 4)?;
+                if v[3] <= 0.0 {
+                    return Err(format!(
+                        "camera ry {} is not positive (expected tan(fov/2) > 0)",
+                        v[3]
+                    ));
+                }
+                let orientation = orientation(&args[4..])?;
+                if let Some((_, first)) = self.camera {
+                    return Err(format!(
+                        "a second camera (expected one; the first is on line {first})"
+                    ));
+                }
+                let eye = Vec3::new(v[0], v[1], v[2]);
+                self.camera = Some((
+                    Camera {
+                        eye,
+                        orientation,
+                        ry: v[3],
+                    },
+                    self.line,
+                ));
+                Ok(())
+            }
+            "ambient" => {
+                numbers(cmd, args, &["r", "g", "b"], 3)?;
+                if !self.ambient_noted {
+                    self.ambient_noted = true;
+                    self.note("'ambient' is ignored (a path tracer computes indirect light)");
+                }
+                Ok(())
+            }
+            "brdf" => self.brdf(args),
+            "light" => {
+                let v = numbers(cmd, args, &["r", "g", "b"], 3)?;
+                let le = Vec3::new(v[0], v[1], v[2]);
+                non_negative("light radiance", le)?;
+                self.set_material(Material::light(le));
+                Ok(())
+            }
+            "sphere" => {
+                let v = numbers(cmd, args, &["cx", "cy", "cz", "r"], 4)?;
+                positive("sphere radius", v[3])?;
+                let center = Vec3::new(v[0], v[1], v[2]);
+                let material = self.material_index();
+                if let Some(le) = self.current.emission {
+                    self.lights.push(SphereLight {
+                        shape: self.shapes.len() as u32,
+                        center,
+                        radius: v[3],
+                        radiance: le,
+                    });
+                }
+                self.shapes.push(Shape::Sphere(Sphere {
+                    center,
+                    radius: v[3],
+                    material,
+                }));
+                Ok(())
+            }
+            "box" => {
+                let v = numbers(cmd, args, &["cx", "cy", "cz", "dx", "dy", "dz"], 6)?;
+                let d = Vec3::new(v[3], v[4], v[5]);
+                if d.cmpeq(Vec3::ZERO).any() {
+                    return Err(format!(
+                        "box size ({} {} {}) has a zero component (expected a non-zero extent along every axis)",
+                        d.x, d.y, d.z
+                    ));
+                }
+                let material = self.surface_material("box")?;
+                let c = Vec3::new(v[0], v[1], v[2]);
+                self.shapes.push(Shape::Mesh(box_mesh(c, c + d, material)));
+                Ok(())
+            }
+            "cylinder" => {
+                let v = numbers(cmd, args, &["bx", "by", "bz", "ax", "ay", "az", "r"], 7)?;
+                let axis = Vec3::new(v[3], v[4], v[5]);
+                if !(axis.length_squared() > 0.0) {
+                    return Err("cylinder axis is zero (expected a non-zero axis)".into());
+                }
+                if !axis.length_squared().is_finite() {
+                    return Err("cylinder axis is too long (expected a length below 1e18)".into());
+                }
+                positive("cylinder radius", v[6])?;
+                let material = self.surface_material("cylinder")?;
+                let base = Vec3::new(v[0], v[1], v[2]);
+                self.shapes.push(Shape::Cylinder(Cylinder {
+                    base,
+                    axis,
+                    radius: v[6],
+                    material,
+                }));
+                Ok(())
+            }
+            "mesh" => self.mesh(args),
+            _ => Err(format!(
+                "unknown command '{cmd}' (expected screen, camera, ambient, brdf, light, sphere, box, cylinder or mesh)"
+            )),
+        }
+    }
+
+    fn screen(&mut self, args: &[&str]) -> Result<(), Msg> {
+        if args.len() != 2 {
+            return Err(format!(
+                "'screen' takes 2 numbers: W H (got {})",
+                args.len()
+            ));
+        }
+        let mut wh = [0u64; 2];
+        for (slot, (tok, what)) in wh.iter_mut().zip(args.iter().zip(["W", "H"])) {
+            *slot = tok.parse().map_err(|_| {
+                format!("'{tok}' is not a whole number (expected {what}, in pixels)")
+            })?;
+        }
+        let [w, h] = wh;
+        if w == 0
+            || h == 0
+            || w > MAX_SCREEN_SIDE
+            || h > MAX_SCREEN_SIDE
+            || w * h > MAX_SCREEN_PIXELS
+        {
+            return Err(format!(
+                "screen {w}x{h} is out of range (expected 1..={MAX_SCREEN_SIDE} pixels per side and at most {MAX_SCREEN_PIXELS} pixels)"
+            ));
+        }
+        if let Some((_, _, first)) = self.screen {
+            return Err(format!(
+                "a second screen (expected one; the first is on line {first})"
+            ));
+        }
+        self.screen = Some((w as u32, h as u32, self.line));
+        Ok(())
+    }
+
+    fn brdf(&mut self, args: &[&str]) -> Result<(), Msg> {
+        const NAMES: [&str; 11] = [
+            "kdR", "kdG", "kdB", "ksR", "ksG", "ksB", "alpha", "ktR", "ktG", "ktB", "ior",
+        ];
+        if args.len() != 7 && args.len() != 11 {
+            return Err(format!(
+                "'brdf' takes 7 or 11 numbers: kd(3) ks(3) alpha [kt(3) ior] (got {})",
+                args.len()
+            ));
+        }
+        let v = numbers("brdf", args, &NAMES[..args.len()], args.len())?;
+        let v3 = |i: usize| Vec3::new(v[i], v[i + 1], v[i + 2]);
+        let mut m = Material::diffuse(v3(0));
+        m.ks = v3(3);
+        m.alpha = v[6];
+        non_negative("brdf kd", m.kd)?;
+        non_negative("brdf ks", m.ks)?;
+        if m.alpha < 0.0 {
+            return Err(format!(
+                "brdf alpha {} is negative (expected alpha >= 0)",
+                m.alpha
+            ));
+        }
+        if v.len() == 11 {
+            m.kt = v3(7);
+            m.ior = v[10];
+            non_negative("brdf kt", m.kt)?;
+            positive("brdf ior", m.ior)?;
+        }
+        self.set_material(m);
+        Ok(())
+    }
+
+    fn mesh(&mut self, args: &[&str]) -> Result<(), Msg> {
+        let Some((&file, rest)) = args.split_first() else {
+            return Err("'mesh' takes FILE tx ty tz s [orientation] (got nothing)".into());
+        };
+        let v = numbers("mesh", rest, &["tx", "ty", "tz", "s"], 4)
+            .map_err(|m| m.replace("takes 4 numbers", "takes FILE and 4 numbers"))?;
+        positive("mesh scale", v[3])?;
+        let rotation = orientation(&rest[4..])?;
+        let material = self.surface_material("mesh")?;
+        let path = self.base.join(file);
+        let bytes = self.files.read(&path).map_err(|e| {
+            format!("cannot read mesh file '{file}': {e} (expected a readable OBJ or PLY file)")
+        })?;
+        if bytes.is_empty() {
+            return Err(format!(
+                "mesh file '{file}' is empty (expected an OBJ or PLY mesh)"
+            ));
+        }
+        let data = mesh::parse_mesh(file, &bytes)?;
+        let placement = Placement {
+            translation: Vec3::new(v[0], v[1], v[2]),
+            scale: v[3],
+            rotation,
+        };
+        let (m, dropped) = mesh::place(file, data, &placement, material)?;
+        if dropped > 0 {
+            self.note(&format!(
+                "mesh '{file}': dropped {dropped} zero-area triangle{}",
+                if dropped == 1 { "" } else { "s" }
+            ));
+        }
+        self.shapes.push(Shape::Mesh(m));
+        Ok(())
+    }
+
+    fn set_material(&mut self, m: Material) {
+        if m != self.current {
+            self.current = m;
+            self.current_index = None;
+        }
+        self.current_line = self.line;
+    }
+
+    fn material_index(&mut self) -> u32 {
+        *self.current_index.get_or_insert_with(|| {
+            self.materials.push(self.current);
+            (self.materials.len() - 1) as u32
+        })
+    }
+
+    /// The material index for a shape that cannot emit.
+    fn surface_material(&mut self, what: &str) -> Result<u32, Msg> {
+        if self.current.is_light() {
+            return Err(format!(
+                "a {what} cannot be a light: the current material is the 'light' of line {} (expected a 'brdf' line before the {what}; only spheres can emit)",
+                self.current_line
+            ));
+        }
+        Ok(self.material_index())
+    }
+
+    fn note(&mut self, what: &str) {
+        self.notes
+            .push(format!("{}:{}: note: {what}", self.name, self.line));
+    }
+
+    fn finish(mut self) -> Result<LoadedScene, SceneError> {
+        let Some((camera, _)) = self.camera else {
+            return Err(SceneError::new(
+                self.name,
+                0,
+                "no camera (expected a line 'camera x y z ry [orientation]')",
+            ));
+        };
+        let Some((width, height, _)) = self.screen else {
+            return Err(SceneError::new(
+                self.name,
+                0,
+                "no screen (expected a line 'screen W H' giving the image size)",
+            ));
+        };
+        if self.lights.is_empty() {
+            self.notes.push(format!(
+                "{}: warning: no light in the scene (the image will be black)",
+                self.name
+            ));
+        }
+        Ok(LoadedScene {
+            scene: Scene {
+                width,
+                height,
+                camera,
+                materials: self.materials,
+                shapes: self.shapes,
+                lights: self.lights,
+            },
+            notes: self.notes,
+            source: self.name.to_string(),
+        })
+    }
+}
+
+/// The first `n` tokens of `args` as finite numbers, `names` naming them in messages.
+/// Exactly `n` tokens are required, except for `camera` and `mesh`, whose further tokens
+/// are an orientation the caller reads.
+fn numbers(cmd: &str, args: &[&str], names: &[&str], n: usize) -> Result<Vec<f32>, Msg> {
+    let takes_orientation = matches!(cmd, "camera" | "mesh");
+    if args.len() < n || (!takes_orientation && args.len() > n) {
+        let extra = if takes_orientation {
+            " [orientation]"
+        } else {
+            ""
+        };
+        return Err(format!(
+            "'{cmd}' takes {n} numbers: {}{extra} (got {})",
+            names.join(" "),
+            args.len()
+        ));
+    }
+    args[..n]
+        .iter()
+        .zip(names)
+        .map(|(tok, what)| number(tok, &format!("{cmd} {what}")))
+        .collect()
+}
+
+/// One finite number.
+fn number(tok: &str, what: &str) -> Result<f32, Msg> {
+    let x: f32 = tok
+        .parse()
+        .map_err(|_| format!("'{tok}' is not a number (expected {what})"))?;
+    if !x.is_finite() {
+        return Err(format!(
+            "'{tok}' is not finite (expected a finite number for {what})"
+        ));
+    }
+    Ok(x)
+}
+
+fn positive(what: &str, x: f32) -> Result<(), Msg> {
+    if x > 0.0 {
+        Ok(())
+    } else {
+        Err(format!("{what} {x} is not positive (expected a value > 0)"))
+    }
+}
+
+fn non_negative(what: &str, v: Vec3) -> Result<(), Msg> {
+    if v.cmpge(Vec3::ZERO).all() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{what} ({} {} {}) has a negative component (expected values >= 0)",
+            v.x, v.y, v.z
+        ))
+    }
+}
+
+/// Parses an orientation sequence (possibly empty, giving the identity).
+pub(crate) fn orientation(tokens: &[&str]) -> Result<Quat, Msg> {
+    let mut q = Quat::IDENTITY;
+    let mut rest = tokens;
+    while let Some((&kind, after)) = rest.split_first() {
+        let (n, names): (usize, &[&str]) = match kind {
+            "x" | "y" | "z" => (1, &["DEG"]),
+            "q" => (4, &["W", "X", "Y", "Z"]),
+            "a" => (4, &["DEG", "AX", "AY", "AZ"]),
+            _ => {
+                return Err(format!(
+                    "unknown rotation '{kind}' (expected x DEG, y DEG, z DEG, q W X Y Z or a DEG AX AY AZ)"
+                ));
+            }
+        };
+        if after.len() < n {
+            return Err(format!(
+                "rotation '{kind}' takes {n} number{}: {} (got {})",
+                if n == 1 { "" } else { "s" },
+                names.join(" "),
+                after.len()
+            ));
+        }
+        let v: Vec<f32> = after[..n]
+            .iter()
+            .zip(names)
+            .map(|(t, w)| number(t, &format!("rotation {kind} {w}")))
+            .collect::<Result<_, _>>()?;
+        let next = match kind {
+            "x" => Quat::from_rotation_x(v[0].to_radians()),
+            "y" => Quat::from_rotation_y(v[0].to_radians()),
+            "z" => Quat::from_rotation_z(v[0].to_radians()),
+            "q" => {
+                let r = Quat::from_xyzw(v[1], v[2], v[3], v[0]);
+                let len = r.length();
+                if !(len > 0.0) || !len.is_finite() {
+                    return Err(
+                        "quaternion is zero (expected q W X Y Z with a non-zero length)".into(),
+                    );
+                }
+                r / len
+            }
+            _ => {
+                let axis = Vec3::new(v[1], v[2], v[3]);
+                let len = axis.length();
+                if !(len > 0.0) || !len.is_finite() {
+                    return Err(
+                        "rotation axis is zero (expected a DEG AX AY AZ with a non-zero axis)"
+                            .into(),
+                    );
+                }
+                Quat::from_axis_angle(axis / len, v[0].to_radians())
+            }
+        };
+        q = (q * next).normalize();
+        rest = &after[n..];
+    }
+    Ok(q)
+}
+
+/// The 12-triangle mesh of the axis-aligned box with opposite corners `a` and `b` (in any
+/// order), wound counter-clockwise seen from outside (normals point out); no normals.
+pub fn box_mesh(a: Vec3, b: Vec3, material: u32) -> Mesh {
+    let (lo, hi) = (a.min(b), a.max(b));
+    // Corner k has x from bit 0, y from bit 1, z from bit 2 (0 = lo, 1 = hi).
+    let positions = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let triangles = vec![
+        [0, 4, 6],
+        [0, 6, 2], // -x
+        [1, 3, 7],
+        [1, 7, 5], // +x
+        [0, 1, 5],
+        [0, 5, 4], // -y
+        [2, 6, 7],
+        [2, 7, 3], // +y
+        [0, 2, 3],
+        [0, 3, 1], // -z
+        [4, 5, 7],
+        [4, 7, 6], // +z
+    ];
+    Mesh {
+        positions,
+        normals: Vec::new(),
+        triangles,
+        material,
+    }
+}
