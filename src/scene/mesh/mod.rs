@@ -127,15 +127,19 @@ pub fn place(
         .map(|&n| (placement.rotation * n).normalize_or_zero())
         .collect();
     let before = data.triangles.len();
-    let triangles: Vec<[u32; 3]> = data
-        .triangles
-        .into_iter()
-        .filter(|t| {
-            let [a, b, c] = t.map(|k| positions[k as usize]);
-            let n = (b - a).cross(c - a);
-            n.is_finite() && n.length_squared() > 0.0
-        })
-        .collect();
+    let mut triangles = Vec::with_capacity(before);
+    for t in data.triangles {
+        let [a, b, c] = t.map(|k| positions[k as usize]);
+        let n = (b - a).cross(c - a);
+        if !n.is_finite() {
+            return Err(format!(
+                "mesh '{name}': a triangle is too large to compute its normal in single precision (expected a smaller scale)"
+            ));
+        }
+        if n.length_squared() > 0.0 {
+            triangles.push(t);
+        }
+    }
     if triangles.is_empty() {
         return Err(format!(
             "mesh '{name}': no triangles{} (expected at least one triangle of non-zero area)",

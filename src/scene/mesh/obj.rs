@@ -122,8 +122,9 @@ fn precheck(name: &str, bytes: &[u8]) -> Result<(), String> {
                         let n = counts[slot];
                         if k == 0 || k > n || k < -n {
                             let what = ["vertex", "texture coordinate", "normal"][slot];
+                            let many = ["vertices", "texture coordinates", "normals"][slot];
                             return Err(at(format!(
-                                "face {what} index {k} is out of range (expected 1..={n} or -{n}..=-1: {n} {what}s so far)"
+                                "face {what} index {k} is out of range (expected 1..={n} or -{n}..=-1: {n} {many} so far)"
                             )));
                         }
                     }

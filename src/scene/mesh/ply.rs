@@ -99,7 +99,12 @@ impl PropertyAccess for Skip {
 
 /// Parses a PLY file.
 pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
-    let err = |e: ply_rs_bw::parser::ParseError| format!("mesh '{name}': corrupt PLY file: {e}");
+    let err = |e: ply_rs_bw::parser::ParseError| {
+        format!(
+            "mesh '{name}': corrupt PLY file: {}",
+            shorten(&e.to_string())
+        )
+    };
     let mut reader = Reader::new(Cursor::new(bytes));
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
@@ -202,4 +207,15 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
         fan(idx, &mut data.triangles);
     }
     Ok(data)
+}
+
+/// The library's message on one line, cut to a readable length (its parser errors
+/// repeat the offending line and list every expected token).
+fn shorten(msg: &str) -> String {
+    const MAX: usize = 160;
+    let one = crate::scene::error::one_line(msg);
+    match one.char_indices().nth(MAX) {
+        Some((cut, _)) => format!("{}...", &one[..cut]),
+        None => one,
+    }
 }
