@@ -1,7 +1,8 @@
 //! Scenes that need no files: the course's test scene compiled into the binary, and an
 //! analytic scene whose centre pixel has a known radiance.
 
-use super::scn::{LoadedScene, box_mesh, parse_scene};
+use super::mesh::box_mesh;
+use super::scn::{LoadedScene, parse_scene};
 use super::source::MemoryMeshes;
 use super::{Scene, Shape, Sphere, SphereLight};
 use crate::camera::Camera;

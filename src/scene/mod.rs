@@ -15,8 +15,9 @@ mod summary;
 
 pub use bundled::{analytic_scene, bundled_test_scene};
 pub use error::SceneError;
+pub use mesh::box_mesh;
 pub use scale::{scale_scene, write_scale_series};
-pub use scn::{LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, box_mesh, load_scene, parse_scene};
+pub use scn::{LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, load_scene, parse_scene};
 pub use shape::{Cylinder, CylinderPart, Mesh, Shape, Sphere};
 pub use source::{DiskMeshes, MemoryMeshes, MeshSource};
 

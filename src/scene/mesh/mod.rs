@@ -164,3 +164,39 @@ pub(crate) fn fan(poly: &[u32], out: &mut Vec<[u32; 3]>) {
         out.push([poly[0], poly[i], poly[i + 1]]);
     }
 }
+
+/// The 12-triangle mesh of the axis-aligned box with opposite corners `a` and `b` (in any
+/// order), wound counter-clockwise seen from outside (normals point out); no normals.
+pub fn box_mesh(a: Vec3, b: Vec3, material: u32) -> Mesh {
+    let (lo, hi) = (a.min(b), a.max(b));
+    // Corner k has x from bit 0, y from bit 1, z from bit 2 (0 = lo, 1 = hi).
+    let positions = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let triangles = vec![
+        [0, 4, 6],
+        [0, 6, 2], // -x
+        [1, 3, 7],
+        [1, 7, 5], // +x
+        [0, 1, 5],
+        [0, 5, 4], // -y
+        [2, 6, 7],
+        [2, 7, 3], // +y
+        [0, 2, 3],
+        [0, 3, 1], // -z
+        [4, 5, 7],
+        [4, 7, 6], // +z
+    ];
+    Mesh {
+        positions,
+        normals: Vec::new(),
+        triangles,
+        material,
+    }
+}

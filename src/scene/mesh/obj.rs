@@ -11,6 +11,8 @@ use std::io::Cursor;
 /// Parses OBJ text into one merged mesh.
 pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
     precheck(name, bytes)?;
+    // The struct update covers fields that exist only with some tobj features.
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,

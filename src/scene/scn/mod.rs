@@ -22,13 +22,16 @@
 //! if the file has any, give smooth shading, otherwise the mesh is flat shaded. Anything
 //! unexpected is a [`SceneError`]; non-fatal remarks are returned as notes.
 
+mod args;
+
 use super::error::SceneError;
-use super::mesh::{self, Placement};
+use super::mesh::{self, Placement, box_mesh};
 use super::source::{DiskMeshes, MeshSource};
-use super::{Cylinder, Mesh, Scene, Shape, Sphere, SphereLight};
+use super::{Cylinder, Scene, Shape, Sphere, SphereLight};
 use crate::camera::Camera;
 use crate::material::Material;
-use crate::math::{Quat, Vec3};
+use crate::math::Vec3;
+use args::{non_negative, numbers, orientation, positive};
 use std::path::Path;
 
 /// Largest image side accepted by `screen`.
@@ -130,6 +133,7 @@ struct SceneParser<'a> {
     ambient_noted: bool,
 }
 
+/// An error message before the parser adds `file:line`.
 type Msg = String;
 
 impl SceneParser<'_> {
@@ -214,7 +218,7 @@ impl SceneParser<'_> {
             "cylinder" => {
                 let v = numbers(cmd, args, &["bx", "by", "bz", "ax", "ay", "az", "r"], 7)?;
                 let axis = Vec3::new(v[3], v[4], v[5]);
-                if !(axis.length_squared() > 0.0) {
+                if axis.length_squared() == 0.0 {
                     return Err("cylinder axis is zero (expected a non-zero axis)".into());
                 }
                 if !axis.length_squared().is_finite() {
@@ -403,157 +407,5 @@ impl SceneParser<'_> {
             notes: self.notes,
             source: self.name.to_string(),
         })
-    }
-}
-
-/// The first `n` tokens of `args` as finite numbers, `names` naming them in messages.
-/// Exactly `n` tokens are required, except for `camera` and `mesh`, whose further tokens
-/// are an orientation the caller reads.
-fn numbers(cmd: &str, args: &[&str], names: &[&str], n: usize) -> Result<Vec<f32>, Msg> {
-    let takes_orientation = matches!(cmd, "camera" | "mesh");
-    if args.len() < n || (!takes_orientation && args.len() > n) {
-        let extra = if takes_orientation {
-            " [orientation]"
-        } else {
-            ""
-        };
-        return Err(format!(
-            "'{cmd}' takes {n} numbers: {}{extra} (got {})",
-            names.join(" "),
-            args.len()
-        ));
-    }
-    args[..n]
-        .iter()
-        .zip(names)
-        .map(|(tok, what)| number(tok, &format!("{cmd} {what}")))
-        .collect()
-}
-
-/// One finite number.
-fn number(tok: &str, what: &str) -> Result<f32, Msg> {
-    let x: f32 = tok
-        .parse()
-        .map_err(|_| format!("'{tok}' is not a number (expected {what})"))?;
-    if !x.is_finite() {
-        return Err(format!(
-            "'{tok}' is not finite (expected a finite number for {what})"
-        ));
-    }
-    Ok(x)
-}
-
-fn positive(what: &str, x: f32) -> Result<(), Msg> {
-    if x > 0.0 {
-        Ok(())
-    } else {
-        Err(format!("{what} {x} is not positive (expected a value > 0)"))
-    }
-}
-
-fn non_negative(what: &str, v: Vec3) -> Result<(), Msg> {
-    if v.cmpge(Vec3::ZERO).all() {
-        Ok(())
-    } else {
-        Err(format!(
-            "{what} ({} {} {}) has a negative component (expected values >= 0)",
-            v.x, v.y, v.z
-        ))
-    }
-}
-
-/// Parses an orientation sequence (possibly empty, giving the identity).
-pub(crate) fn orientation(tokens: &[&str]) -> Result<Quat, Msg> {
-    let mut q = Quat::IDENTITY;
-    let mut rest = tokens;
-    while let Some((&kind, after)) = rest.split_first() {
-        let (n, names): (usize, &[&str]) = match kind {
-            "x" | "y" | "z" => (1, &["DEG"]),
-            "q" => (4, &["W", "X", "Y", "Z"]),
-            "a" => (4, &["DEG", "AX", "AY", "AZ"]),
-            _ => {
-                return Err(format!(
-                    "unknown rotation '{kind}' (expected x DEG, y DEG, z DEG, q W X Y Z or a DEG AX AY AZ)"
-                ));
-            }
-        };
-        if after.len() < n {
-            return Err(format!(
-                "rotation '{kind}' takes {n} number{}: {} (got {})",
-                if n == 1 { "" } else { "s" },
-                names.join(" "),
-                after.len()
-            ));
-        }
-        let v: Vec<f32> = after[..n]
-            .iter()
-            .zip(names)
-            .map(|(t, w)| number(t, &format!("rotation {kind} {w}")))
-            .collect::<Result<_, _>>()?;
-        let next = match kind {
-            "x" => Quat::from_rotation_x(v[0].to_radians()),
-            "y" => Quat::from_rotation_y(v[0].to_radians()),
-            "z" => Quat::from_rotation_z(v[0].to_radians()),
-            "q" => {
-                let r = Quat::from_xyzw(v[1], v[2], v[3], v[0]);
-                let len = r.length();
-                if !(len > 0.0) || !len.is_finite() {
-                    return Err(
-                        "quaternion is zero (expected q W X Y Z with a non-zero length)".into(),
-                    );
-                }
-                r / len
-            }
-            _ => {
-                let axis = Vec3::new(v[1], v[2], v[3]);
-                let len = axis.length();
-                if !(len > 0.0) || !len.is_finite() {
-                    return Err(
-                        "rotation axis is zero (expected a DEG AX AY AZ with a non-zero axis)"
-                            .into(),
-                    );
-                }
-                Quat::from_axis_angle(axis / len, v[0].to_radians())
-            }
-        };
-        q = (q * next).normalize();
-        rest = &after[n..];
-    }
-    Ok(q)
-}
-
-/// The 12-triangle mesh of the axis-aligned box with opposite corners `a` and `b` (in any
-/// order), wound counter-clockwise seen from outside (normals point out); no normals.
-pub fn box_mesh(a: Vec3, b: Vec3, material: u32) -> Mesh {
-    let (lo, hi) = (a.min(b), a.max(b));
-    // Corner k has x from bit 0, y from bit 1, z from bit 2 (0 = lo, 1 = hi).
-    let positions = (0..8)
-        .map(|k| {
-            Vec3::new(
-                if k & 1 == 0 { lo.x } else { hi.x },
-                if k & 2 == 0 { lo.y } else { hi.y },
-                if k & 4 == 0 { lo.z } else { hi.z },
-            )
-        })
-        .collect();
-    let triangles = vec![
-        [0, 4, 6],
-        [0, 6, 2], // -x
-        [1, 3, 7],
-        [1, 7, 5], // +x
-        [0, 1, 5],
-        [0, 5, 4], // -y
-        [2, 6, 7],
-        [2, 7, 3], // +y
-        [0, 2, 3],
-        [0, 3, 1], // -z
-        [4, 5, 7],
-        [4, 7, 6], // +z
-    ];
-    Mesh {
-        positions,
-        normals: Vec::new(),
-        triangles,
-        material,
     }
 }
