@@ -13,6 +13,7 @@ use crate::math::{Quat, Vec3};
 /// Triangles as a mesh file stores them, before placement.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeshData {
+    /// Vertex positions in the file's own frame.
     pub positions: Vec<Vec3>,
     /// Empty, or one normal per position.
     pub normals: Vec<Vec3>,
@@ -23,8 +24,11 @@ pub struct MeshData {
 /// A similarity transform `translate(t) · scale(s) · rotate(r)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
+    /// Added last.
     pub translation: Vec3,
+    /// Uniform scale factor, applied after the rotation.
     pub scale: f32,
+    /// Applied first, about the file's origin.
     pub rotation: Quat,
 }
 

@@ -42,6 +42,7 @@ pub const MAX_SCREEN_PIXELS: u64 = 1 << 26;
 /// A parsed scene with the remarks made while reading it.
 #[derive(Clone, Debug)]
 pub struct LoadedScene {
+    /// The scene, ready for a backend.
     pub scene: Scene,
     /// Non-fatal remarks, one line each (`FILE:LINE: note: …`), for the user to see.
     pub notes: Vec<String>,
