@@ -13,6 +13,7 @@ use crate::math::{Quat, Vec3};
 /// Triangles as a mesh file stores them, before placement.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeshData {
+    /// Vertex positions in the file's own frame.
     pub positions: Vec<Vec3>,
     /// Empty, or one normal per position.
     pub normals: Vec<Vec3>,
@@ -23,8 +24,11 @@ pub struct MeshData {
 /// A similarity transform `translate(t) · scale(s) · rotate(r)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Placement {
+    /// Added last.
     pub translation: Vec3,
+    /// Uniform scale factor, applied after the rotation.
     pub scale: f32,
+    /// Applied first, about the file's origin.
     pub rotation: Quat,
 }
 
@@ -127,15 +131,19 @@ pub fn place(
         .map(|&n| (placement.rotation * n).normalize_or_zero())
         .collect();
     let before = data.triangles.len();
-    let triangles: Vec<[u32; 3]> = data
-        .triangles
-        .into_iter()
-        .filter(|t| {
-            let [a, b, c] = t.map(|k| positions[k as usize]);
-            let n = (b - a).cross(c - a);
-            n.is_finite() && n.length_squared() > 0.0
-        })
-        .collect();
+    let mut triangles = Vec::with_capacity(before);
+    for t in data.triangles {
+        let [a, b, c] = t.map(|k| positions[k as usize]);
+        let n = (b - a).cross(c - a);
+        if !n.is_finite() {
+            return Err(format!(
+                "mesh '{name}': a triangle is too large to compute its normal in single precision (expected a smaller scale)"
+            ));
+        }
+        if n.length_squared() > 0.0 {
+            triangles.push(t);
+        }
+    }
     if triangles.is_empty() {
         return Err(format!(
             "mesh '{name}': no triangles{} (expected at least one triangle of non-zero area)",
@@ -158,5 +166,41 @@ pub fn place(
 pub(crate) fn fan(poly: &[u32], out: &mut Vec<[u32; 3]>) {
     for i in 1..poly.len().saturating_sub(1) {
         out.push([poly[0], poly[i], poly[i + 1]]);
+    }
+}
+
+/// The 12-triangle mesh of the axis-aligned box with opposite corners `a` and `b` (in any
+/// order), wound counter-clockwise seen from outside (normals point out); no normals.
+pub fn box_mesh(a: Vec3, b: Vec3, material: u32) -> Mesh {
+    let (lo, hi) = (a.min(b), a.max(b));
+    // Corner k has x from bit 0, y from bit 1, z from bit 2 (0 = lo, 1 = hi).
+    let positions = (0..8)
+        .map(|k| {
+            Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    let triangles = vec![
+        [0, 4, 6],
+        [0, 6, 2], // -x
+        [1, 3, 7],
+        [1, 7, 5], // +x
+        [0, 1, 5],
+        [0, 5, 4], // -y
+        [2, 6, 7],
+        [2, 7, 3], // +y
+        [0, 2, 3],
+        [0, 3, 1], // -z
+        [4, 5, 7],
+        [4, 7, 6], // +z
+    ];
+    Mesh {
+        positions,
+        normals: Vec::new(),
+        triangles,
+        material,
     }
 }

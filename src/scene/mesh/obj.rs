@@ -11,6 +11,8 @@ use std::io::Cursor;
 /// Parses OBJ text into one merged mesh.
 pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
     precheck(name, bytes)?;
+    // The struct update covers fields that exist only with some tobj features.
+    #[allow(clippy::needless_update)]
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -122,8 +124,9 @@ fn precheck(name: &str, bytes: &[u8]) -> Result<(), String> {
                         let n = counts[slot];
                         if k == 0 || k > n || k < -n {
                             let what = ["vertex", "texture coordinate", "normal"][slot];
+                            let many = ["vertices", "texture coordinates", "normals"][slot];
                             return Err(at(format!(
-                                "face {what} index {k} is out of range (expected 1..={n} or -{n}..=-1: {n} {what}s so far)"
+                                "face {what} index {k} is out of range (expected 1..={n} or -{n}..=-1: {n} {many} so far)"
                             )));
                         }
                     }
