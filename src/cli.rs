@@ -123,7 +123,10 @@ impl Default for RenderArgs {
 
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
-    match cli.command.unwrap_or(Command::Render(RenderArgs::default())) {
+    match cli
+        .command
+        .unwrap_or(Command::Render(RenderArgs::default()))
+    {
         Command::Render(args) => run_render(&args),
         Command::Check { scene } => {
             let loaded = load(scene.as_deref())?;
@@ -151,13 +154,16 @@ pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
 
 fn print_notes(loaded: &LoadedScene) {
     for n in &loaded.notes {
-        eprintln!("note: {n}");
+        eprintln!("{n}");
     }
 }
 
 /// `NAME.EXT` → `NAME-N.EXT`.
 pub fn checkpoint_path(out: &Path, passes: u32) -> PathBuf {
-    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let name = match out.extension() {
         Some(ext) => format!("{stem}-{passes}.{}", ext.to_string_lossy()),
         None => format!("{stem}-{passes}"),
@@ -172,7 +178,10 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         bail!("--time must be a positive number of seconds, got {t}");
     }
     let outputs = if args.outputs.is_empty() {
-        vec![PathBuf::from("pathlight.exr"), PathBuf::from("pathlight.png")]
+        vec![
+            PathBuf::from("pathlight.exr"),
+            PathBuf::from("pathlight.png"),
+        ]
     } else {
         args.outputs.clone()
     };
@@ -228,14 +237,20 @@ fn run_render(args: &RenderArgs) -> Result<()> {
             None => ProgressBar::new_spinner(),
         };
         bar.set_style(
-            ProgressStyle::with_template("{spinner} pass {pos}/{len} [{wide_bar}] {elapsed}<{eta} {msg}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+            ProgressStyle::with_template(
+                "{spinner} pass {pos}/{len} [{wide_bar}] {elapsed}<{eta} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
         bar
     };
     let budget = args.time.map(Duration::from_secs_f64);
     let mut checkpoint_error: Option<anyhow::Error> = None;
-    let settings = RenderSettings { strategy: args.integrator, max_passes, seed: args.seed };
+    let settings = RenderSettings {
+        strategy: args.integrator,
+        max_passes,
+        seed: args.seed,
+    };
     let mut observer = |film: &Film, report: &PassReport| {
         bar.set_position(report.passes as u64);
         let mrays = report.rays.total() as f64 / report.pass_time.as_secs_f64().max(1e-9) / 1e6;
@@ -268,7 +283,16 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         eprintln!("interrupted: the image holds {passes} passes");
     }
     if !args.quiet {
-        print_summary(args, &outputs, passes, &out.rays, out.dropped, out.elapsed, build_time, pool.current_num_threads());
+        print_summary(
+            args,
+            &outputs,
+            passes,
+            &out.rays,
+            out.dropped,
+            out.elapsed,
+            build_time,
+            pool.current_num_threads(),
+        );
     }
     Ok(())
 }

@@ -94,20 +94,33 @@ pub fn render(
             .par_chunks_mut(w)
             .enumerate()
             .map(|(y, row)| render_row(&tracer, scene, settings.seed, pass, y as u32, row))
-            .reduce(|| (RayCounts::default(), 0), |(mut a, da), (b, db)| {
-                a += b;
-                (a, da + db)
-            });
+            .reduce(
+                || (RayCounts::default(), 0),
+                |(mut a, da), (b, db)| {
+                    a += b;
+                    (a, da + db)
+                },
+            );
         film.add_pass(&pass_buf);
         pass += 1;
         rays += pass_rays;
         dropped += pass_dropped;
-        let report = PassReport { passes: pass, pass_time: t0.elapsed(), elapsed: start.elapsed(), rays: pass_rays };
+        let report = PassReport {
+            passes: pass,
+            pass_time: t0.elapsed(),
+            elapsed: start.elapsed(),
+            rays: pass_rays,
+        };
         if observer.pass_done(&film, &report) == Control::Stop {
             break;
         }
     }
-    RenderOutput { film, rays, dropped, elapsed: start.elapsed() }
+    RenderOutput {
+        film,
+        rays,
+        dropped,
+        elapsed: start.elapsed(),
+    }
 }
 
 /// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
@@ -126,7 +139,9 @@ fn render_row(
         let pixel = y as u64 * scene.width as u64 + x as u64;
         let mut sampler = Sampler::new(seed, pixel, pass as u64);
         let jitter = sampler.next_2d();
-        let ray = scene.camera.ray(scene.width, scene.height, x, y, jitter.x, jitter.y);
+        let ray = scene
+            .camera
+            .ray(scene.width, scene.height, x, y, jitter.x, jitter.y);
         let l = tracer.radiance(&ray, &mut sampler, &mut rays);
         *out = if l.is_finite() {
             l

@@ -39,7 +39,12 @@ impl<'a> PathTracer<'a> {
         for (i, l) in scene.lights.iter().enumerate() {
             light_of_shape[l.shape as usize] = Some(i as u32);
         }
-        PathTracer { scene, accel, strategy, light_of_shape }
+        PathTracer {
+            scene,
+            accel,
+            strategy,
+            light_of_shape,
+        }
     }
 
     /// The strategy this tracer uses.
@@ -50,7 +55,9 @@ impl<'a> PathTracer<'a> {
     /// One radiance sample along `ray`, drawing random numbers from `sampler`.
     pub fn radiance(&self, ray: &Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
-        let Some(hit) = self.accel.intersect(ray) else { return Vec3::ZERO };
+        let Some(hit) = self.accel.intersect(ray) else {
+            return Vec3::ZERO;
+        };
         let mut p = self.scene.surface(ray, &hit);
         let mut mat = *self.scene.material_of(hit.geom);
         if let Some(le) = mat.emission {
@@ -64,7 +71,9 @@ impl<'a> PathTracer<'a> {
             // Explicit light connection.
             match self.strategy {
                 Strategy::Implicit => {}
-                Strategy::Explicit => c += w * 0.5 * self.sample_light_area(&p, wo, &brdf, sampler, counts),
+                Strategy::Explicit => {
+                    c += w * 0.5 * self.sample_light_area(&p, wo, &brdf, sampler, counts)
+                }
                 Strategy::Mis => c += w * self.sample_light_mis(&p, wo, &brdf, sampler, counts),
             }
             // Russian roulette: continue with probability 0.8.
@@ -87,7 +96,9 @@ impl<'a> PathTracer<'a> {
             w *= f / pdf;
             let q = Ray::new(offset_ray_origin(p.p, p.ng), in_dir);
             counts.bounce += 1;
-            let Some(next_hit) = self.accel.intersect(&q) else { break };
+            let Some(next_hit) = self.accel.intersect(&q) else {
+                break;
+            };
             let next = self.scene.surface(&q, &next_hit);
             let next_mat = *self.scene.material_of(next_hit.geom);
             if let Some(le) = next_mat.emission {
@@ -155,7 +166,9 @@ impl<'a> PathTracer<'a> {
         let pick = sampler.next_f32();
         let u = sampler.next_2d();
         let light = &lights[((pick * lights.len() as f32) as usize).min(lights.len() - 1)];
-        let Some((in_dir, l)) = light.sample_solid_angle(p.p, u) else { return Vec3::ZERO };
+        let Some((in_dir, l)) = light.sample_solid_angle(p.p, u) else {
+            return Vec3::ZERO;
+        };
         let pdf_light = light.pdf_solid_angle(p.p) / lights.len() as f32;
         let cos = p.ns.dot(in_dir);
         if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !(pdf_light > 0.0) || !pdf_light.is_finite() {
@@ -198,4 +211,3 @@ pub fn power_heuristic(a: f32, b: f32) -> f32 {
     }
     if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
 }
-

@@ -1,0 +1,269 @@
+//! The renderer's correctness: the analytic scene converges to its closed form with
+//! every strategy and backend, the strategies agree on the test scene, the backends give
+//! matching images, and any thread count gives the same bits.
+//!
+//! Tolerances come from the estimators' own variance, estimated from the samples (σ of
+//! the mean = sample standard deviation / √n), with fixed seeds.
+
+use pathlight::accel::{self, Accel, BackendKind};
+use pathlight::camera::Camera;
+use pathlight::film::Film;
+use pathlight::integrator::{PathTracer, RayCounts, Strategy};
+use pathlight::material::Material;
+use pathlight::math::{Quat, Vec3};
+use pathlight::render::{self, Control, PassReport, RenderSettings};
+use pathlight::sampler::Sampler;
+use pathlight::scene::{Mesh, Scene, Shape, Sphere, SphereLight};
+
+/// A light sphere (radiance `le`, radius `r`) centred at height `d` over a floor of albedo
+/// `rho`; a camera at height `h < d − r` looks straight down at the point below the light.
+fn analytic(le: f32, r: f32, d: f32, rho: f32) -> Scene {
+    let s = 1.0e4;
+    let floor = Mesh {
+        positions: vec![
+            Vec3::new(-s, -s, 0.0),
+            Vec3::new(s, -s, 0.0),
+            Vec3::new(s, s, 0.0),
+            Vec3::new(-s, s, 0.0),
+        ],
+        normals: vec![],
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        material: 0,
+    };
+    let light = Sphere {
+        center: Vec3::new(0.0, 0.0, d),
+        radius: r,
+        material: 1,
+    };
+    Scene {
+        width: 1,
+        height: 1,
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, 0.5 * (d - r)),
+            orientation: Quat::IDENTITY,
+            ry: 1e-4,
+        },
+        materials: vec![
+            Material::diffuse(Vec3::splat(rho)),
+            Material::light(Vec3::splat(le)),
+        ],
+        shapes: vec![Shape::Mesh(floor), Shape::Sphere(light)],
+        lights: vec![SphereLight {
+            shape: 1,
+            center: light.center,
+            radius: r,
+            radiance: Vec3::splat(le),
+        }],
+    }
+}
+
+/// Mean and σ of the mean of `n` samples of the centre pixel's green channel.
+fn estimate(scene: &Scene, accel: &dyn Accel, strategy: Strategy, n: u32) -> (f64, f64) {
+    let tracer = PathTracer::new(scene, accel, strategy);
+    let mut counts = RayCounts::default();
+    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+    for pass in 0..n {
+        let mut s = Sampler::new(11, 0, pass as u64);
+        let j = s.next_2d();
+        let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
+        let l = tracer.radiance(&ray, &mut s, &mut counts).y as f64;
+        sum += l;
+        sum2 += l * l;
+    }
+    let mean = sum / n as f64;
+    let var = (sum2 / n as f64 - mean * mean).max(0.0) * n as f64 / (n as f64 - 1.0);
+    (mean, (var / n as f64).sqrt())
+}
+
+#[test]
+fn analytic_scene_converges_to_the_closed_form() {
+    let (le, r, d, rho) = (4.0, 1.5, 3.0, 0.7);
+    let scene = analytic(le, r, d, rho);
+    let expected = (rho * le * r * r / (d * d)) as f64;
+    for kind in [BackendKind::Embree, BackendKind::Obvhs] {
+        let accel = accel::build(kind, &scene).unwrap();
+        for strategy in Strategy::ALL {
+            let (mean, sigma) = estimate(&scene, accel.as_ref(), strategy, 200_000);
+            let z = (mean - expected) / sigma;
+            println!(
+                "{kind} {strategy}: {mean:.5} ± {sigma:.5} (expected {expected:.5}, z = {z:.2})"
+            );
+            assert!(
+                sigma > 0.0 && sigma < 0.01 * expected,
+                "{kind} {strategy}: σ {sigma} is not a sharp test"
+            );
+            assert!(
+                z.abs() < 3.0,
+                "{kind} {strategy}: {mean} ± {sigma} is {z:.1}σ from {expected}"
+            );
+        }
+    }
+}
+
+/// Renders `passes` passes and returns, per 8×8 block and channel, the mean and the σ of
+/// the mean over the passes (per-pass block means are recovered from the running film).
+fn block_stats(
+    scene: &Scene,
+    accel: &dyn Accel,
+    strategy: Strategy,
+    passes: u32,
+) -> Vec<(f64, f64)> {
+    let block = 8;
+    let mut sum: Vec<f64> = Vec::new();
+    let mut sum2: Vec<f64> = Vec::new();
+    let mut prev: Vec<f64> = Vec::new();
+    let mut obs = |film: &Film, r: &PassReport| {
+        let k = r.passes as f64;
+        let bm: Vec<f64> = pathlight::film::block_means(&film.mean(), block)
+            .into_iter()
+            .flat_map(|b| b.into_iter())
+            .map(|v| v * k)
+            .collect();
+        if prev.is_empty() {
+            prev = vec![0.0; bm.len()];
+            sum = vec![0.0; bm.len()];
+            sum2 = vec![0.0; bm.len()];
+        }
+        for i in 0..bm.len() {
+            let this_pass = bm[i] - prev[i];
+            sum[i] += this_pass;
+            sum2[i] += this_pass * this_pass;
+        }
+        prev = bm;
+        Control::Continue
+    };
+    let settings = RenderSettings {
+        strategy,
+        max_passes: Some(passes),
+        seed: 5,
+    };
+    render::render(scene, accel, &settings, &mut obs);
+    let n = passes as f64;
+    sum.iter()
+        .zip(&sum2)
+        .map(|(s, s2)| {
+            let mean = s / n;
+            let var = (s2 / n - mean * mean).max(0.0) * n / (n - 1.0);
+            (mean, (var / n).sqrt())
+        })
+        .collect()
+}
+
+#[test]
+fn strategies_converge_to_the_same_image() {
+    let mut scene = pathlight::scene::bundled_test_scene().scene;
+    scene.width = 96;
+    scene.height = 72;
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    let passes = 256;
+    let stats: Vec<_> = Strategy::ALL
+        .iter()
+        .map(|&s| block_stats(&scene, accel.as_ref(), s, passes))
+        .collect();
+    for a in 0..3 {
+        for b in a + 1..3 {
+            // Σ z² over blocks and channels is χ²(k) distributed when both estimators have
+            // the same expectation; a bias in either one inflates it.
+            let zs: Vec<f64> = stats[a]
+                .iter()
+                .zip(&stats[b])
+                .filter(|((_, sa), (_, sb))| sa * sa + sb * sb > 0.0)
+                .map(|((ma, sa), (mb, sb))| (ma - mb) / (sa * sa + sb * sb).sqrt())
+                .collect();
+            let k = zs.len() as f64;
+            let chi2: f64 = zs.iter().map(|z| z * z).sum();
+            // Wilson–Hilferty quantile at p = 1e-4.
+            let limit = k * (1.0 - 2.0 / (9.0 * k) + 3.719 * (2.0 / (9.0 * k)).sqrt()).powi(3);
+            let outside3 = zs.iter().filter(|z| z.abs() > 3.0).count();
+            let zmax = zs.iter().fold(0.0f64, |m, z| m.max(z.abs()));
+            println!(
+                "{} vs {}: χ² = {chi2:.1} over {k} blocks·channels (limit {limit:.1}), {outside3} beyond 3σ, max |z| = {zmax:.2}",
+                Strategy::ALL[a],
+                Strategy::ALL[b]
+            );
+            assert!(k > 200.0);
+            assert!(chi2 < limit, "strategies disagree: χ² {chi2} > {limit}");
+            // Binomial bound on 3σ excursions (p = 0.27 %): mean + 4 sd + 1.
+            let p = 0.0027;
+            assert!(
+                (outside3 as f64) < k * p + 4.0 * (k * p).sqrt() + 1.0,
+                "{outside3} blocks beyond 3σ"
+            );
+            assert!(zmax < 5.5, "a block is {zmax:.1}σ off");
+        }
+    }
+}
+
+fn render_image(
+    scene: &Scene,
+    kind: BackendKind,
+    strategy: Strategy,
+    passes: u32,
+    threads: usize,
+) -> Vec<[f32; 3]> {
+    let accel = accel::build(kind, scene).unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let settings = RenderSettings {
+        strategy,
+        max_passes: Some(passes),
+        seed: 9,
+    };
+    let out = pool.install(|| {
+        render::render(
+            scene,
+            accel.as_ref(),
+            &settings,
+            &mut |_: &Film, _: &PassReport| Control::Continue,
+        )
+    });
+    out.film.mean().data
+}
+
+#[test]
+fn any_thread_count_gives_the_same_bits() {
+    let mut scene = pathlight::scene::bundled_test_scene().scene;
+    scene.width = 64;
+    scene.height = 48;
+    for kind in [BackendKind::Embree, BackendKind::Obvhs] {
+        let one = render_image(&scene, kind, Strategy::Mis, 4, 1);
+        let many = render_image(&scene, kind, Strategy::Mis, 4, 4);
+        assert!(one == many, "{kind}: 1 and 4 threads differ");
+    }
+}
+
+#[test]
+fn embree_and_obvhs_give_matching_images() {
+    let mut scene = pathlight::scene::bundled_test_scene().scene;
+    scene.width = 100;
+    scene.height = 75;
+    let a = render_image(&scene, BackendKind::Embree, Strategy::Explicit, 16, 2);
+    let b = render_image(&scene, BackendKind::Obvhs, Strategy::Explicit, 16, 2);
+    let n = a.len();
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    let mad: f64 = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs() as f64).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / n as f64;
+    let mean: f64 = a
+        .iter()
+        .map(|x| (x[0] + x[1] + x[2]) as f64 / 3.0)
+        .sum::<f64>()
+        / n as f64;
+    println!(
+        "embree vs obvhs: {differing}/{n} pixels differ, mean |Δ| = {mad:.2e} (image mean {mean:.3})"
+    );
+    // Identical random streams: a pixel differs only where some path's ray resolves
+    // differently in the two backends (grazing hits, shared edges). Each pixel holds
+    // 16 paths of several rays each, so allow up to 5 % of the pixels, and a mean
+    // difference under 0.5 % of the image mean.
+    assert!(
+        (differing as f64) < 0.05 * n as f64,
+        "{differing} of {n} pixels differ"
+    );
+    assert!(mad < 0.005 * mean, "mean absolute difference {mad}");
+}
