@@ -9,6 +9,9 @@ pub mod brute;
 pub mod embree;
 pub mod obvhs;
 pub mod shapes;
+/// Deterministic scenes and rays for backend tests and benchmarks (not a stable API).
+#[doc(hidden)]
+pub mod testscene;
 
 pub use crate::scene::Hit;
 

@@ -1,23 +1,328 @@
-//! The obvhs backend (placeholder until the CWBVH lands).
-use super::{Accel, AccelError, Hit};
-use crate::math::Ray;
-use crate::scene::Scene;
+//! The obvhs backend: one compressed 8-wide BVH (CWBVH, Ylitie et al. 2017) over every
+//! primitive of the scene — each triangle of each mesh, each sphere and each cylinder —
+//! built from their bounding boxes, with exact intersection in the traversal loop.
+//!
+//! Primitive tests use [`super::shapes`], the same arithmetic as the brute-force
+//! reference, so this backend and `brute` differ only in which candidates they visit and
+//! in what order; any disagreement is a traversal bug or an exact tie.
+//!
+//! Two details of obvhs's node test shape the traversal ray:
+//! * the node test clamps the entry distance to a fixed `1e-4` (in units of the
+//!   traversal direction), which would cull boxes that end closer than that to the origin
+//!   (a wall right next to a floor point in a corner). The traversal ray therefore uses a
+//!   unit direction and starts [`NODE_T_MIN`] (plus a few ULPs of the origin) *behind*
+//!   the real origin, so the clamp lands at or before `t = 0` of the real ray;
+//! * a `-0.0` direction component makes its slab test fail (the reciprocal is negative
+//!   but the slab order is that of a positive direction), so zeros are made positive;
+//! * reciprocal directions are clamped to `±1/f32::EPSILON`; with a unit direction this
+//!   only affects rays within ~1e-7 rad of an axis plane.
+//!
+//! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
+//! `[tmin, tmax)` is honoured exactly.
+
+use super::{Accel, AccelError, Hit, shapes};
+use crate::math::{Ray, Vec3};
+use crate::scene::{Cylinder, Scene, Shape, Sphere};
+use glam::{UVec2, Vec3A};
+use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::build_cwbvh;
+use obvhs::ray::Ray as BvhRay;
+use std::time::Duration;
+
+/// obvhs's node-test lower bound on `t` (`cwbvh::node::EPSILON`, crate-private there).
+const NODE_T_MIN: f32 = 1.0e-4;
+
+/// Relative slack added to the traversal ray's `tmax` so rounding in the conversion
+/// never culls a box that holds a hit the exact test would accept.
+const TMAX_SLACK: f32 = 1.0 / (1 << 18) as f32;
+
+/// The build preset.
+///
+/// Measured on a 1.31M-triangle icosphere (2 cores, `parallel` feature on, 200k rays
+/// single-threaded, see `examples/obvhs_presets.rs`):
+///
+/// | preset         | build  | closest hit  | occlusion   |
+/// |----------------|--------|--------------|-------------|
+/// | `fast_build`   | 1.13 s | 3.02 Mray/s  | 3.67 Mray/s |
+/// | `medium_build` | 1.89 s | 3.06 Mray/s  | 3.73 Mray/s |
+///
+/// Traversal speed is within noise while the medium build costs ~70% more time, so
+/// the fast preset is used: a render traces far more rays than the build saves only
+/// when the tree is clearly better, and here it is not.
+pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::fast_build();
+
+/// One primitive, stored in BVH leaf order so traversal reads them sequentially.
+#[derive(Clone, Copy, Debug)]
+enum Prim {
+    Triangle([Vec3; 3]),
+    Sphere(Sphere),
+    Cylinder(Cylinder),
+}
+
+impl Prim {
+    /// Exact intersection on the caller's ray: `(t, cylinder part, u, v)`.
+    #[inline(always)]
+    fn intersect(&self, ray: &Ray) -> Option<(f32, u32, f32, f32)> {
+        match self {
+            Prim::Triangle([a, b, c]) => {
+                shapes::intersect_triangle(ray, *a, *b, *c).map(|(t, u, v)| (t, 0, u, v))
+            }
+            Prim::Sphere(s) => shapes::intersect_sphere(ray, s).map(|t| (t, 0, 0.0, 0.0)),
+            Prim::Cylinder(c) => {
+                shapes::intersect_cylinder(ray, c).map(|(t, part)| (t, part as u32, 0.0, 0.0))
+            }
+        }
+    }
+}
+
+/// The ray obvhs traverses with: unit direction, origin moved back past the node-test
+/// clamp, and a map from the caller's `t` to traversal `t`.
+struct TraversalRay {
+    ray: BvhRay,
+    /// `|ray.dir|`: caller `t` × `len` = distance.
+    len: f32,
+    /// How far behind the caller's origin the traversal origin is.
+    shift: f32,
+}
+
+impl TraversalRay {
+    #[inline(always)]
+    fn new(ray: &Ray) -> Self {
+        // Scale first so the length neither overflows nor underflows.
+        let m = ray.dir.abs().max_element();
+        let scaled = ray.dir / m;
+        let l = scaled.length();
+        // obvhs picks the slab order from `dir < 0` but the reciprocal's sign from the
+        // sign bit, so a −0.0 component would empty every slab: make zeros positive.
+        let dir = scaled / l;
+        let dir = Vec3::select(dir.cmpeq(Vec3::ZERO), Vec3::ZERO, dir);
+        let len = m * l;
+        // A few ULPs of the origin's magnitude on top, so rounding of `origin − shift·dir`
+        // cannot eat into the margin.
+        let shift = NODE_T_MIN * 1.01 + ray.origin.abs().max_element() * (4.0 * f32::EPSILON);
+        let origin = ray.origin - shift * dir;
+        let mut tr = TraversalRay {
+            ray: BvhRay::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY),
+            len,
+            shift,
+        };
+        tr.set_tmax(ray.tmax);
+        tr
+    }
+
+    /// Limits traversal to boxes that can hold a hit before the caller's `t`.
+    #[inline(always)]
+    fn set_tmax(&mut self, t: f32) {
+        self.ray.tmax = (t * self.len + self.shift) * (1.0 + TMAX_SLACK);
+    }
+}
 
 /// obvhs-backed ray queries.
 pub struct ObvhsAccel {
-    inner: super::brute::BruteAccel,
+    bvh: CwBvh,
+    /// Primitives in BVH order (`bvh.primitive_indices` already applied).
+    prims: Vec<Prim>,
+    /// `(geom, prim)` for each entry of `prims`; for cylinders `prim` is filled at hit time.
+    ids: Vec<(u32, u32)>,
+}
+
+impl ObvhsAccel {
+    /// Builds with explicit obvhs build parameters (the trait's `build` uses
+    /// [`BUILD_PARAMS`]).
+    ///
+    /// Primitives that can never be hit are left out: zero-area triangles and shapes
+    /// with non-finite bounds (e.g. a cylinder with a zero axis).
+    pub fn build_with(scene: &Scene, params: BvhBuildParams) -> Result<Self, AccelError> {
+        let mut prims = Vec::with_capacity(scene.triangle_count() + scene.shapes.len());
+        let mut ids = Vec::with_capacity(prims.capacity());
+        let mut aabbs = Vec::with_capacity(prims.capacity());
+        let mut push = |prim: Prim, id: (u32, u32), (lo, hi): (Vec3, Vec3)| {
+            if lo.is_finite() && hi.is_finite() {
+                prims.push(prim);
+                ids.push(id);
+                aabbs.push(Aabb::new(lo.into(), hi.into()));
+            }
+        };
+        for (g, shape) in scene.shapes.iter().enumerate() {
+            let g = u32::try_from(g)
+                .map_err(|_| AccelError::Unsupported("more than 2^32 shapes".into()))?;
+            match shape {
+                Shape::Mesh(m) => {
+                    for (i, tri) in m.triangles.iter().enumerate() {
+                        let get = |k: u32| m.positions.get(k as usize).copied();
+                        let (Some(a), Some(b), Some(c)) = (get(tri[0]), get(tri[1]), get(tri[2]))
+                        else {
+                            return Err(AccelError::Unsupported(format!(
+                                "shape {g}: triangle {i} has a vertex index out of range"
+                            )));
+                        };
+                        if (b - a).cross(c - a) == Vec3::ZERO {
+                            continue;
+                        }
+                        let i = u32::try_from(i).map_err(|_| {
+                            AccelError::Unsupported("more than 2^32 triangles in a mesh".into())
+                        })?;
+                        push(
+                            Prim::Triangle([a, b, c]),
+                            (g, i),
+                            (a.min(b).min(c), a.max(b).max(c)),
+                        );
+                    }
+                }
+                Shape::Sphere(s) => push(Prim::Sphere(*s), (g, 0), shape.bounds()),
+                Shape::Cylinder(c) => push(Prim::Cylinder(*c), (g, 0), shape.bounds()),
+            }
+        }
+        if prims.len() >= u32::MAX as usize {
+            return Err(AccelError::Unsupported("more than 2^32 primitives".into()));
+        }
+        if prims.is_empty() {
+            return Ok(ObvhsAccel {
+                bvh: CwBvh::default(),
+                prims,
+                ids,
+            });
+        }
+        let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
+        let order = |i: &u32| *i as usize;
+        let prims = bvh
+            .primitive_indices
+            .iter()
+            .map(|i| prims[order(i)])
+            .collect();
+        let ids = bvh
+            .primitive_indices
+            .iter()
+            .map(|i| ids[order(i)])
+            .collect();
+        Ok(ObvhsAccel { bvh, prims, ids })
+    }
+
+    /// Number of primitives in the tree.
+    pub fn primitive_count(&self) -> usize {
+        self.prims.len()
+    }
 }
 
 impl Accel for ObvhsAccel {
     fn build(scene: &Scene) -> Result<Self, AccelError> {
-        Ok(ObvhsAccel {
-            inner: super::brute::BruteAccel::build(scene)?,
+        Self::build_with(scene, BUILD_PARAMS)
+    }
+
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        if !ray.is_valid() || self.prims.is_empty() {
+            return None;
+        }
+        let mut r = *ray;
+        let mut tr = TraversalRay::new(ray);
+        let mut best: Option<(usize, f32, u32, f32, f32)> = None;
+        let mut state = self.bvh.new_traversal(tr.ray.direction);
+        let mut node;
+        obvhs::traverse!(
+            self.bvh,
+            node,
+            state,
+            node.intersect_ray(&tr.ray, state.oct_inv4),
+            {
+                let i = state.primitive_id as usize;
+                if let Some((t, part, u, v)) = self.prims[i].intersect(&r) {
+                    r.tmax = t;
+                    tr.set_tmax(t);
+                    best = Some((i, t, part, u, v));
+                }
+            }
+        );
+        best.map(|(i, t, part, u, v)| {
+            let (geom, prim) = self.ids[i];
+            let prim = match self.prims[i] {
+                Prim::Cylinder(_) => part,
+                _ => prim,
+            };
+            Hit {
+                t,
+                geom,
+                prim,
+                u,
+                v,
+            }
         })
     }
-    fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.inner.intersect(ray)
-    }
+
     fn occluded(&self, ray: &Ray) -> bool {
-        self.inner.occluded(ray)
+        if !ray.is_valid() || self.prims.is_empty() {
+            return false;
+        }
+        let tr = TraversalRay::new(ray);
+        // `ray_traverse_miss` stops at the first primitive whose returned t is below the
+        // traversal tmax; 0 means "hit", infinity "keep going".
+        !self.bvh.ray_traverse_miss(tr.ray, |_, i| {
+            if self.prims[i].intersect(ray).is_some() {
+                0.0
+            } else {
+                f32::INFINITY
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::testscene;
+
+    #[test]
+    fn hits_geometry_closer_than_the_node_clamp() {
+        // A wall 1e-5 in front of the origin: obvhs's node test alone would cull it.
+        let wall = testscene::quad(
+            Vec3::new(1e-5, -1.0, -1.0),
+            Vec3::new(0.0, 2.0, 0.0),
+            Vec3::new(0.0, 0.0, 2.0),
+        );
+        let scene = testscene::scene_with(vec![Shape::Mesh(wall)]);
+        let accel = ObvhsAccel::build(&scene).unwrap();
+        let hit = accel.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
+        assert!((hit.t - 1e-5).abs() < 1e-9, "{hit:?}");
+        // Non-unit direction: t in units of dir.
+        let hit = accel
+            .intersect(&Ray::new(Vec3::ZERO, Vec3::new(1e3, 0.0, 0.0)))
+            .unwrap();
+        assert!((hit.t - 1e-8).abs() < 1e-12, "{hit:?}");
+        assert!(accel.occluded(&Ray::new(Vec3::ZERO, Vec3::X)));
+        assert!(!accel.occluded(&Ray::segment(Vec3::ZERO, Vec3::X, 0.0, 0.5e-5)));
+    }
+
+    #[test]
+    fn reports_ids_and_cylinder_parts() {
+        let scene = testscene::scene();
+        let accel = ObvhsAccel::build(&scene).unwrap();
+        assert_eq!(
+            accel.primitive_count(),
+            scene.triangle_count() + scene.shapes.len()
+                - scene
+                    .shapes
+                    .iter()
+                    .filter(|s| matches!(s, Shape::Mesh(_)))
+                    .count()
+        );
+        for (g, shape) in scene.shapes.iter().enumerate() {
+            if let Shape::Cylinder(c) = shape {
+                // Straight down the axis onto the top cap.
+                let top = c.base + c.axis;
+                let ray = Ray::new(top + c.axis, -c.axis);
+                let hit = accel.intersect(&ray).unwrap();
+                assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
+                assert!((hit.t - 1.0).abs() < 1e-5);
+                // The same with +0.0 and −0.0 in every zero component.
+                for sign in [1.0f32, -1.0] {
+                    let d =
+                        Vec3::select(c.axis.cmpeq(Vec3::ZERO), Vec3::splat(0.0 * sign), -c.axis);
+                    let hit = accel.intersect(&Ray::new(top + c.axis, d)).unwrap();
+                    assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
+                    assert!(accel.occluded(&Ray::new(top + c.axis, d)));
+                }
+            }
+        }
     }
 }
