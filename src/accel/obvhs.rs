@@ -14,8 +14,9 @@
 //!   the real origin, so the clamp lands at or before `t = 0` of the real ray;
 //! * a `-0.0` direction component makes its slab test fail (the reciprocal is negative
 //!   but the slab order is that of a positive direction), so zeros are made positive;
-//! * reciprocal directions are clamped to `±1/f32::EPSILON`; with a unit direction this
-//!   only affects rays within ~1e-7 rad of an axis plane.
+//! * reciprocal directions are clamped to `±1/f32::EPSILON`, and the slab test rounds:
+//!   a ray lying exactly in a box's boundary plane can be culled. Primitive boxes are
+//!   therefore padded by [`BOX_PAD`] of the scene's scale before building.
 //!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
@@ -37,6 +38,9 @@ const NODE_T_MIN: f32 = 1.0e-4;
 /// Relative slack added to the traversal ray's `tmax` so rounding in the conversion
 /// never culls a box that holds a hit the exact test would accept.
 const TMAX_SLACK: f32 = 1.0 / (1 << 18) as f32;
+
+/// Primitive boxes grow by this fraction of the scene's largest coordinate.
+const BOX_PAD: f32 = 1.0 / (1 << 16) as f32;
 
 /// The build preset.
 ///
@@ -184,6 +188,19 @@ impl ObvhsAccel {
                 prims,
                 ids,
             });
+        }
+        // Inflate every box so traversal stays conservative for rays lying exactly in a
+        // box's boundary plane (an axis-aligned face, a flat grid, a tangent plane): the
+        // slab test's rounding is ~2^-24 of the distance from the origin, far below this
+        // pad, and with the clamped reciprocal a ray inside the pad still stays inside
+        // its slab for t ≥ pad·2^23 ≈ 128× the scene's scale.
+        let scale = aabbs.iter().fold(0.0f32, |m, b| {
+            m.max(b.min.abs().max_element())
+                .max(b.max.abs().max_element())
+        });
+        let pad = Vec3A::splat(scale * BOX_PAD);
+        for b in &mut aabbs {
+            *b = Aabb::new(b.min - pad, b.max + pad);
         }
         let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
         let order = |i: &u32| *i as usize;

@@ -226,7 +226,7 @@ pub fn scene_with(shapes: Vec<Shape>) -> Scene {
     }
 }
 
-/// The standard test scene: 3660 triangles in four meshes, three spheres (one a
+/// The standard test scene: 2764 triangles in four meshes, three spheres (one a
 /// light) and two cylinders (one axis-aligned, one tilted), inside roughly `[-4, 4]³`.
 pub fn scene() -> Scene {
     scene_with(vec![
@@ -235,8 +235,8 @@ pub fn scene() -> Scene {
             Vec3::new(-4.0, -1.5, -4.0),
             Vec3::new(8.0, 0.0, 0.0),
             Vec3::new(0.0, 0.0, 8.0),
-            32,
-            32,
+            24,
+            24,
             0,
         )),
         Shape::Mesh(box_mesh(
