@@ -107,6 +107,7 @@ fn block_stats(
     accel: &dyn Accel,
     strategy: Strategy,
     passes: u32,
+    seed: u64,
 ) -> Vec<(f64, f64)> {
     let block = 8;
     let mut sum: Vec<f64> = Vec::new();
@@ -135,7 +136,7 @@ fn block_stats(
     let settings = RenderSettings {
         strategy,
         max_passes: Some(passes),
-        seed: 5,
+        seed,
     };
     render::render(scene, accel, &settings, &mut obs);
     let n = passes as f64;
@@ -156,9 +157,12 @@ fn strategies_converge_to_the_same_image() {
     scene.height = 72;
     let accel = accel::build(BackendKind::Embree, &scene).unwrap();
     let passes = 256;
+    // A different seed per strategy keeps the estimates independent, so the variance of a
+    // difference is the sum of the two variances.
     let stats: Vec<_> = Strategy::ALL
         .iter()
-        .map(|&s| block_stats(&scene, accel.as_ref(), s, passes))
+        .enumerate()
+        .map(|(i, &s)| block_stats(&scene, accel.as_ref(), s, passes, 100 + i as u64))
         .collect();
     for a in 0..3 {
         for b in a + 1..3 {
@@ -242,7 +246,13 @@ fn embree_and_obvhs_give_matching_images() {
     let a = render_image(&scene, BackendKind::Embree, Strategy::Explicit, 16, 2);
     let b = render_image(&scene, BackendKind::Obvhs, Strategy::Explicit, 16, 2);
     let n = a.len();
-    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    // Float noise between two intersection routines moves a pixel by ~1e-6; a path that
+    // resolves differently moves it by at least one sample's share (≥ 1e-3 here).
+    let differs = |x: &[f32; 3], y: &[f32; 3]| {
+        (0..3).any(|c| (x[c] - y[c]).abs() > 1e-4 * x[c].abs().max(1.0))
+    };
+    let differing = a.iter().zip(&b).filter(|(x, y)| differs(x, y)).count();
+    let bitwise = a.iter().zip(&b).filter(|(x, y)| x != y).count();
     let mad: f64 = a
         .iter()
         .zip(&b)
@@ -255,7 +265,7 @@ fn embree_and_obvhs_give_matching_images() {
         .sum::<f64>()
         / n as f64;
     println!(
-        "embree vs obvhs: {differing}/{n} pixels differ, mean |Δ| = {mad:.2e} (image mean {mean:.3})"
+        "embree vs obvhs: {differing}/{n} pixels differ by > 1e-4 ({bitwise} not bit-equal), mean |Δ| = {mad:.2e} (image mean {mean:.3})"
     );
     // Identical random streams: a pixel differs only where some path's ray resolves
     // differently in the two backends (grazing hits, shared edges). Each pixel holds
