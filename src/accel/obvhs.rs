@@ -44,17 +44,19 @@ const BOX_PAD: f32 = 1.0 / (1 << 16) as f32;
 
 /// The build preset.
 ///
-/// Measured on a 1.31M-triangle icosphere (2 cores, `parallel` feature on, 200k rays
-/// single-threaded, see `examples/obvhs_presets.rs`):
+/// Measured with `examples/obvhs_presets.rs`: a 1.31M-triangle icosphere, 200k
+/// incoherent rays traced on one thread, two runs per preset on a shared 2-core machine
+/// (so ranges, not single numbers):
 ///
-/// | preset         | build  | closest hit  | occlusion   |
-/// |----------------|--------|--------------|-------------|
-/// | `fast_build`   | 1.13 s | 3.02 Mray/s  | 3.67 Mray/s |
-/// | `medium_build` | 1.89 s | 3.06 Mray/s  | 3.73 Mray/s |
+/// | preset         | build       | closest hit      | occlusion        |
+/// |----------------|-------------|------------------|------------------|
+/// | `fast_build`   | 0.90–1.15 s | 0.33–0.43 Mray/s | 0.63–0.94 Mray/s |
+/// | `medium_build` | 1.04–1.27 s | 0.35–0.40 Mray/s | 0.63–0.76 Mray/s |
 ///
-/// Traversal speed is within noise while the medium build costs ~70% more time, so
-/// the fast preset is used: a render traces far more rays than the build saves only
-/// when the tree is clearly better, and here it is not.
+/// Trace speed is the same within noise (incoherent rays over a 60 MB tree are bound by
+/// memory latency, not by tree quality), while the medium preset builds ~15–20% slower,
+/// so the fast preset it is. obvhs's `parallel` feature gave no measurable build gain
+/// on that machine and is left off.
 pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::fast_build();
 
 /// One primitive, stored in BVH leaf order so traversal reads them sequentially.
@@ -203,17 +205,9 @@ impl ObvhsAccel {
             *b = Aabb::new(b.min - pad, b.max + pad);
         }
         let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
-        let order = |i: &u32| *i as usize;
-        let prims = bvh
-            .primitive_indices
-            .iter()
-            .map(|i| prims[order(i)])
-            .collect();
-        let ids = bvh
-            .primitive_indices
-            .iter()
-            .map(|i| ids[order(i)])
-            .collect();
+        let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]);
+        let ids = bvh.primitive_indices.iter().map(|&i| ids[i as usize]);
+        let (prims, ids) = (prims.collect(), ids.collect());
         Ok(ObvhsAccel { bvh, prims, ids })
     }
 
