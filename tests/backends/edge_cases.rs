@@ -1,0 +1,197 @@
+//! Edge cases: empty scenes, degenerate triangles, invalid rays, `[tmin, tmax)`, and a
+//! backend shared across threads.
+
+use pathlight::accel::testscene::{self, SplitMix64, TestRay};
+use pathlight::accel::{Accel, BackendKind, build};
+use pathlight::math::{Ray, Vec3};
+use pathlight::scene::{Hit, Mesh, Shape};
+use rayon::prelude::*;
+use std::sync::Arc;
+
+/// Random rays from around and inside a box.
+fn random_rays(n: usize, seed: u64, lo: Vec3, hi: Vec3) -> Vec<Ray> {
+    let mut rng = SplitMix64::new(seed);
+    (0..n)
+        .map(|_| Ray::new(rng.in_box(lo, hi), rng.unit_vector() * rng.range(0.5, 2.0)))
+        .collect()
+}
+
+fn assert_never_hit(kind: BackendKind, accel: &dyn Accel, rays: &[Ray], what: &str) {
+    for r in rays {
+        assert_eq!(accel.intersect(r), None, "{kind} {what}: {r:?}");
+        assert!(!accel.occluded(r), "{kind} {what}: occluded {r:?}");
+    }
+    let mut hits = vec![
+        Some(Hit {
+            t: 0.0,
+            geom: 0,
+            prim: 0,
+            u: 0.0,
+            v: 0.0
+        });
+        rays.len()
+    ];
+    accel.intersect_batch(rays, &mut hits);
+    assert!(hits.iter().all(Option::is_none), "{kind} {what}: batch");
+    let mut occ = vec![true; rays.len()];
+    accel.occluded_batch(rays, &mut occ);
+    assert!(occ.iter().all(|o| !o), "{kind} {what}: batch occluded");
+}
+
+#[test]
+fn empty_scenes_miss_everything() {
+    let rays = random_rays(2000, 7, Vec3::splat(-5.0), Vec3::splat(5.0));
+    for scene in [
+        testscene::scene_with(Vec::new()),
+        testscene::scene_with(vec![Shape::Mesh(Mesh::default())]),
+    ] {
+        for kind in BackendKind::ALL {
+            let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
+            assert_never_hit(kind, accel.as_ref(), &rays, "empty scene");
+        }
+    }
+}
+
+#[test]
+fn degenerate_triangles_never_hit() {
+    let (a, b, c, d) = (
+        Vec3::ZERO,
+        Vec3::new(1.0, 0.0, 0.0),
+        Vec3::new(2.0, 0.0, 0.0),
+        Vec3::new(0.0, 1.0, 0.0),
+    );
+    let mesh = Mesh {
+        positions: vec![a, b, c, d],
+        normals: Vec::new(),
+        // Collinear, two repeated vertices, and all three equal.
+        triangles: vec![[0, 1, 2], [0, 0, 3], [3, 0, 3], [1, 1, 1]],
+        material: 0,
+    };
+    let scene = testscene::scene_with(vec![Shape::Mesh(mesh)]);
+    let mut rng = SplitMix64::new(11);
+    let rays: Vec<Ray> = (0..4000)
+        .map(|i| {
+            // Aim at a point of one of the segments, from anywhere.
+            let target = if i % 2 == 0 {
+                rng.f32() * c
+            } else {
+                rng.f32() * d
+            };
+            let o = target + rng.range(0.5, 3.0) * rng.unit_vector();
+            Ray::new(o, target - o)
+        })
+        .collect();
+    for kind in BackendKind::ALL {
+        let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert_never_hit(kind, accel.as_ref(), &rays, "degenerate triangle");
+    }
+}
+
+#[test]
+fn invalid_rays_miss_and_are_not_occluded() {
+    let scene = testscene::scene();
+    let o = Vec3::new(0.0, 10.0, 0.0);
+    let d = -Vec3::Y;
+    let nan = f32::NAN;
+    let rays = [
+        Ray::new(o, Vec3::ZERO),
+        Ray::new(o, Vec3::new(nan, -1.0, 0.0)),
+        Ray::new(o, Vec3::splat(nan)),
+        Ray::new(o, Vec3::new(0.0, f32::NEG_INFINITY, 0.0)),
+        Ray::new(Vec3::new(nan, 10.0, 0.0), d),
+        Ray::new(Vec3::new(0.0, 10.0, f32::INFINITY), d),
+        Ray::segment(o, d, 5.0, 2.0),
+        Ray::segment(o, d, 5.0, 5.0),
+        Ray::segment(o, d, nan, f32::INFINITY),
+        Ray::segment(o, d, 0.0, nan),
+    ];
+    for kind in BackendKind::ALL {
+        let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        // The valid version of the ray does hit something.
+        assert!(accel.intersect(&Ray::new(o, d)).is_some(), "{kind}");
+        assert_never_hit(kind, accel.as_ref(), &rays, "invalid ray");
+    }
+}
+
+#[test]
+fn tmin_and_tmax_are_honoured() {
+    // A unit sphere at z = 5 in front of a wall at z = 10.
+    let scene = testscene::scene_with(vec![
+        Shape::Sphere(pathlight::scene::Sphere {
+            center: Vec3::new(0.0, 0.0, 5.0),
+            radius: 1.0,
+            material: 0,
+        }),
+        Shape::Mesh(testscene::quad(
+            Vec3::new(-1.3, -1.1, 10.0),
+            Vec3::new(2.0, 0.0, 0.0),
+            Vec3::new(0.0, 2.5, 0.0),
+        )),
+    ]);
+    for kind in BackendKind::ALL {
+        let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        for len in [1.0f32, 2.0, 0.25] {
+            let seg = |tmin: f32, tmax: f32| Ray::segment(Vec3::ZERO, len * Vec3::Z, tmin, tmax);
+            let hit = |tmin: f32, tmax: f32| accel.intersect(&seg(tmin, tmax));
+            let occ = |tmin: f32, tmax: f32| accel.occluded(&seg(tmin, tmax));
+            let inf = f32::INFINITY;
+            let check = |h: Option<Hit>, geom: u32, t: f32| {
+                let h = h.unwrap_or_else(|| panic!("{kind} len {len}: expected a hit at {t}"));
+                assert_eq!(h.geom, geom, "{kind} len {len}: {h:?}");
+                assert!(
+                    (h.t - t / len).abs() < 1e-5,
+                    "{kind} len {len}: {h:?}, want {t}"
+                );
+            };
+            check(hit(0.0, inf), 0, 4.0);
+            check(hit(4.5 / len, inf), 0, 6.0); // exit point from inside
+            check(hit(6.5 / len, inf), 1, 10.0);
+            check(hit(0.0, 4.01 / len), 0, 4.0);
+            assert!(
+                occ(0.0, 4.01 / len) && occ(6.5 / len, inf),
+                "{kind} len {len}"
+            );
+            for (tmin, tmax) in [
+                (0.0, 3.9),
+                (0.0, 4.0),
+                (4.5, 5.9),
+                (10.01, inf),
+                (12.0, 20.0),
+            ] {
+                let (tmin, tmax) = (tmin / len, tmax / len);
+                assert_eq!(hit(tmin, tmax), None, "{kind} len {len}: [{tmin}, {tmax})");
+                assert!(
+                    !occ(tmin, tmax),
+                    "{kind} len {len}: occluded [{tmin}, {tmax})"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_backend_can_be_shared_across_threads() {
+    let scene = testscene::scene();
+    let brute = build(BackendKind::Brute, &scene).expect("brute builds");
+    let rays: Vec<TestRay> = testscene::rays(&scene, brute.as_ref(), 20_000, 99);
+    for kind in BackendKind::ALL {
+        let accel: Arc<dyn Accel> = Arc::from(build(kind, &scene).expect("builds"));
+        let serial: Vec<(Option<Hit>, bool)> = rays
+            .iter()
+            .map(|r| (accel.intersect(&r.ray), accel.occluded(&r.ray)))
+            .collect();
+        let parallel: Vec<(Option<Hit>, bool)> = rays
+            .par_chunks(512)
+            .flat_map_iter(|chunk| {
+                let accel = Arc::clone(&accel);
+                chunk
+                    .iter()
+                    .map(move |r| (accel.intersect(&r.ray), accel.occluded(&r.ray)))
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        assert_eq!(serial, parallel, "{kind}");
+        assert_eq!(Arc::strong_count(&accel), 1, "{kind}");
+        drop(accel);
+    }
+}
