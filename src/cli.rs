@@ -52,6 +52,8 @@ pub enum Command {
         /// Second image, the reference.
         b: PathBuf,
     },
+    /// Measure the backends, the render and the scale series; print markdown tables.
+    Bench(crate::bench::BenchArgs),
 }
 
 /// Options of `pathlight render`.
@@ -141,6 +143,7 @@ pub fn run(cli: Cli) -> Result<()> {
             println!("{stats}");
             Ok(())
         }
+        Command::Bench(args) => crate::bench::run(&args),
     }
 }
 

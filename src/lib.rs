@@ -6,6 +6,7 @@
 //! written to a file.
 
 pub mod accel;
+pub mod bench;
 pub mod camera;
 pub mod cli;
 pub mod film;

@@ -1,0 +1,144 @@
+//! Recording the rays a real render traces, so benchmarks replay the realistic mix
+//! (camera and bounce rays as closest-hit queries, shadow rays as occlusion queries)
+//! instead of random rays.
+//!
+//! [`Recorder`] wraps a built backend and implements [`Accel`] itself, so the integrator
+//! runs its ordinary code path and never knows it is being watched.
+
+use crate::accel::{Accel, AccelError, Hit};
+use crate::integrator::{RayCounts, Strategy};
+use crate::math::Ray;
+use crate::render::{self, Control, RenderSettings};
+use crate::scene::Scene;
+use std::sync::Mutex;
+
+/// Rays recorded from a render, in the order they were traced.
+#[derive(Clone, Debug, Default)]
+pub struct RecordedRays {
+    /// Closest-hit queries (camera rays and path extensions).
+    pub closest: Vec<Ray>,
+    /// Occlusion queries (shadow rays).
+    pub occlusion: Vec<Ray>,
+    /// What the render itself counted, for a consistency check.
+    pub counts: RayCounts,
+}
+
+impl RecordedRays {
+    /// All recorded queries.
+    pub fn len(&self) -> usize {
+        self.closest.len() + self.occlusion.len()
+    }
+
+    /// True when nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// An [`Accel`] that forwards every query to `inner` and keeps a copy of the ray.
+///
+/// Meant for one thread: the lock is uncontended there. With several threads the rays
+/// are still all recorded, in an interleaved order.
+pub struct Recorder<'a> {
+    inner: &'a dyn Accel,
+    closest: Mutex<Vec<Ray>>,
+    occlusion: Mutex<Vec<Ray>>,
+}
+
+impl<'a> Recorder<'a> {
+    /// A recorder in front of `inner`, with nothing recorded yet.
+    pub fn new(inner: &'a dyn Accel) -> Self {
+        Recorder {
+            inner,
+            closest: Mutex::new(Vec::new()),
+            occlusion: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The rays recorded so far: `(closest, occlusion)`.
+    pub fn into_rays(self) -> (Vec<Ray>, Vec<Ray>) {
+        let take = |m: Mutex<Vec<Ray>>| m.into_inner().unwrap_or_else(|e| e.into_inner());
+        (take(self.closest), take(self.occlusion))
+    }
+}
+
+fn push(list: &Mutex<Vec<Ray>>, ray: &Ray) {
+    // A poisoned lock only means another recording thread panicked; the list is intact.
+    list.lock().unwrap_or_else(|e| e.into_inner()).push(*ray);
+}
+
+impl Accel for Recorder<'_> {
+    fn build(_scene: &Scene) -> Result<Self, AccelError>
+    where
+        Self: Sized,
+    {
+        Err(AccelError::Unsupported(
+            "a recorder wraps an already built backend (Recorder::new)".into(),
+        ))
+    }
+
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        push(&self.closest, ray);
+        self.inner.intersect(ray)
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        push(&self.occlusion, ray);
+        self.inner.occluded(ray)
+    }
+}
+
+/// Renders `passes` passes of `scene` (at the scene's own resolution) through `accel`
+/// on a single worker thread and returns every ray traced.
+pub fn record_render(
+    scene: &Scene,
+    accel: &dyn Accel,
+    strategy: Strategy,
+    passes: u32,
+    seed: u64,
+) -> Result<RecordedRays, rayon::ThreadPoolBuildError> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let recorder = Recorder::new(accel);
+    let settings = RenderSettings {
+        strategy,
+        max_passes: Some(passes),
+        seed,
+    };
+    let mut observer = |_: &crate::film::Film, _: &render::PassReport| Control::Continue;
+    let out = pool.install(|| render::render(scene, &recorder, &settings, &mut observer));
+    let (closest, occlusion) = recorder.into_rays();
+    Ok(RecordedRays {
+        closest,
+        occlusion,
+        counts: out.rays,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{BackendKind, build};
+
+    #[test]
+    fn records_exactly_the_rays_the_render_counts() {
+        let mut scene = crate::scene::bundled_test_scene().scene;
+        scene.width = 40;
+        scene.height = 30;
+        let accel = build(BackendKind::Obvhs, &scene).unwrap();
+        for strategy in Strategy::ALL {
+            let rec = record_render(&scene, accel.as_ref(), strategy, 2, 7).unwrap();
+            let c = rec.counts;
+            assert_eq!(rec.closest.len() as u64, c.primary + c.bounce, "{strategy}");
+            assert_eq!(rec.occlusion.len() as u64, c.shadow, "{strategy}");
+            assert_eq!(c.primary, 2 * 40 * 30);
+            match strategy {
+                Strategy::Implicit => assert!(rec.occlusion.is_empty()),
+                _ => assert!(!rec.occlusion.is_empty()),
+            }
+            // Deterministic: the same settings record the same rays.
+            let again = record_render(&scene, accel.as_ref(), strategy, 2, 7).unwrap();
+            assert_eq!(again.closest, rec.closest);
+            assert_eq!(again.occlusion, rec.occlusion);
+        }
+    }
+}

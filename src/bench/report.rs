@@ -1,0 +1,386 @@
+//! The markdown tables `pathlight bench` prints, with the targets beside the numbers.
+
+use super::{BACKENDS, BenchArgs, ScaleResult, SceneResult};
+use crate::accel::BackendKind;
+use std::fmt::Write;
+use std::time::Duration;
+
+/// Render ray rate (1 thread) ÷ raw Embree rate on the same rays: at least this.
+pub const TARGET_RENDER_VS_RAW: f64 = 0.75;
+/// obvhs render time ÷ Embree render time: at most this.
+pub const TARGET_OBVHS_VS_EMBREE: f64 = 2.0;
+/// Render speed-up from 1 thread to 2 cores: at least this.
+pub const TARGET_SCALING_2: f64 = 1.85;
+/// Per-ray cost at 1M+ triangles ÷ at 5k: at most this.
+pub const TARGET_COST_GROWTH: f64 = 2.5;
+/// Peak bytes per triangle at 1M+ triangles: at most this.
+pub const TARGET_BYTES_PER_TRI: f64 = 150.0;
+/// Steps of at least this many triangles are judged by the large-scene targets.
+const LARGE: usize = 1_000_000;
+
+/// Everything one run measured.
+pub struct Report<'a> {
+    pub args: &'a BenchArgs,
+    pub threads: usize,
+    pub scenes: &'a [SceneResult],
+    pub scale: &'a [ScaleResult],
+    pub elapsed: Duration,
+    /// `/proc/loadavg` when the run started.
+    pub load_start: Option<String>,
+}
+
+/// A markdown table.
+fn table(header: &[&str], rows: &[Vec<String>]) -> String {
+    let mut s = format!("| {} |\n|", header.join(" | "));
+    for _ in header {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for r in rows {
+        let _ = writeln!(s, "| {} |", r.join(" | "));
+    }
+    s
+}
+
+fn verdict(ok: bool) -> String {
+    if ok {
+        "met".into()
+    } else {
+        "**missed**".into()
+    }
+}
+
+fn idx(kind: BackendKind) -> usize {
+    BACKENDS.iter().position(|&k| k == kind).unwrap_or(0)
+}
+
+const E: usize = 0;
+const O: usize = 1;
+
+/// The first three fields of `/proc/loadavg`.
+pub fn load_average() -> Option<String> {
+    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
+    Some(s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+}
+
+fn cpu_model() -> Option<String> {
+    let s = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    let line = s.lines().find(|l| l.starts_with("model name"))?;
+    Some(line.split_once(':')?.1.trim().to_string())
+}
+
+fn embree_version() -> &'static str {
+    if cfg!(embree4) {
+        "Embree 4"
+    } else {
+        "Embree 3"
+    }
+}
+
+fn mb(x: f64) -> String {
+    format!("{x:.2}")
+}
+
+impl Report<'_> {
+    /// All tables, the targets last.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let a = self.args;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let _ = writeln!(s, "## pathlight bench\n");
+        let cmd: Vec<String> = std::env::args().skip(1).collect();
+        let _ = writeln!(s, "`pathlight {}`  ", cmd.join(" "));
+        let _ = writeln!(
+            s,
+            "{} · {cores} cores · load average {} at start, {} at end · {} · integrator {} · \
+             {} passes per render · fastest of {} · whole run {:.0} s\n",
+            cpu_model().unwrap_or_else(|| "unknown CPU".into()),
+            self.load_start.as_deref().unwrap_or("n/a"),
+            load_average().as_deref().unwrap_or("n/a"),
+            embree_version(),
+            a.integrator,
+            a.passes,
+            a.reps,
+            self.elapsed.as_secs_f64()
+        );
+        s += &self.throughput_table();
+        s += &self.render_table();
+        s += &self.scaling_table();
+        s += &self.scale_table();
+        s += &self.targets_table();
+        s
+    }
+
+    fn throughput_table(&self) -> String {
+        let rows: Vec<Vec<String>> = self
+            .scenes
+            .iter()
+            .map(|r| {
+                let (e, o) = (&r.replay[E], &r.replay[O]);
+                vec![
+                    r.name.clone(),
+                    r.triangles.to_string(),
+                    format!("{}×{}", r.size.0, r.size.1),
+                    format!("{} + {}", r.recorded.0, r.recorded.1),
+                    mb(e.closest_mrays()),
+                    mb(o.closest_mrays()),
+                    format!("{:.2}", o.closest_mrays() / e.closest_mrays()),
+                    mb(e.occlusion_mrays()),
+                    mb(o.occlusion_mrays()),
+                    format!("{:.2}", o.occlusion_mrays() / e.occlusion_mrays()),
+                    format!(
+                        "{:.3} / {:.3}",
+                        r.build[E].as_secs_f64(),
+                        r.build[O].as_secs_f64()
+                    ),
+                ]
+            })
+            .collect();
+        format!(
+            "### Ray throughput on the recorded mix (1 thread, Mray/s)\n\n{}\n",
+            table(
+                &[
+                    "scene",
+                    "triangles",
+                    "image",
+                    "rays (closest + occlusion)",
+                    "Embree closest",
+                    "obvhs closest",
+                    "obvhs/Embree",
+                    "Embree occlusion",
+                    "obvhs occlusion",
+                    "obvhs/Embree",
+                    "build s (Embree / obvhs)",
+                ],
+                &rows
+            )
+        )
+    }
+
+    fn render_table(&self) -> String {
+        let mut rows = Vec::new();
+        for r in self.scenes {
+            for kind in BACKENDS {
+                let k = idx(kind);
+                let (render, raw) = (&r.render_1[k], &r.replay[k]);
+                let raw_embree = r.replay[E].mix_mrays();
+                rows.push(vec![
+                    r.name.clone(),
+                    kind.to_string(),
+                    format!(
+                        "{:.1}",
+                        render.time.as_secs_f64() * 1e3 / render.passes as f64
+                    ),
+                    mb(render.mrays()),
+                    mb(raw.mix_mrays()),
+                    format!("{:.2}", render.mrays() / raw.mix_mrays()),
+                    format!("{:.2}", render.mrays() / raw_embree),
+                    format!(
+                        "{:.2}",
+                        render.time.as_secs_f64() / r.render_1[E].time.as_secs_f64()
+                    ),
+                ]);
+            }
+        }
+        format!(
+            "### Render ray rate vs raw ray rate on the same rays (1 thread)\n\n{}\n",
+            table(
+                &[
+                    "scene",
+                    "backend",
+                    "ms per pass",
+                    "render Mray/s",
+                    "raw Mray/s (this backend)",
+                    "render ÷ raw (this backend)",
+                    "render ÷ raw Embree",
+                    "render time ÷ Embree's",
+                ],
+                &rows
+            )
+        )
+    }
+
+    fn scaling_table(&self) -> String {
+        let mut rows = Vec::new();
+        for r in self.scenes {
+            for kind in BACKENDS {
+                let k = idx(kind);
+                let (one, n) = (&r.render_1[k], &r.render_n[k]);
+                rows.push(vec![
+                    r.name.clone(),
+                    kind.to_string(),
+                    format!("{:.2}", one.passes_per_sec()),
+                    format!("{:.2}", n.passes_per_sec()),
+                    format!("{:.2}×", n.passes_per_sec() / one.passes_per_sec()),
+                ]);
+            }
+        }
+        format!(
+            "### Thread scaling (render passes per second)\n\n{}\n",
+            table(
+                &[
+                    "scene",
+                    "backend",
+                    "1 thread",
+                    &format!("{} threads", self.threads),
+                    "speed-up",
+                ],
+                &rows
+            )
+        )
+    }
+
+    fn scale_table(&self) -> String {
+        let Some(first) = self.scale.first() else {
+            return String::new();
+        };
+        let mut rows = Vec::new();
+        for step in self.scale {
+            for kind in BACKENDS {
+                let k = idx(kind);
+                let rp = &step.replay[k];
+                let mem = match &step.memory[k] {
+                    Ok(m) => {
+                        let per = |b: u64| format!("{:.0}", b as f64 / m.triangles.max(1) as f64);
+                        vec![
+                            per(m.scene),
+                            per(m.build_peak),
+                            format!("{:.0}", m.total_per_triangle()),
+                            per(m.retained),
+                        ]
+                    }
+                    Err(e) => vec![format!("n/a ({e})"), "".into(), "".into(), "".into()],
+                };
+                let mut row = vec![
+                    step.triangles.to_string(),
+                    kind.to_string(),
+                    format!("{:.3}", step.build[k].as_secs_f64()),
+                    format!("{:.0}", rp.mix_ns()),
+                    format!("{:.2}×", rp.mix_ns() / first.replay[k].mix_ns()),
+                    mb(rp.closest_mrays()),
+                    mb(rp.occlusion_mrays()),
+                ];
+                row.extend(mem);
+                rows.push(row);
+            }
+        }
+        format!(
+            "### Scale series: the room with a dense mesh (each scene's own recorded mix, 1 thread)\n\n\
+             Memory in bytes per triangle of the scene: `scene` = resident growth from generating \
+             the scene, `build peak` = peak growth while building the backend, `total` = scene + \
+             build peak, `kept` = growth still resident after the build.\n\n{}\n",
+            table(
+                &[
+                    "triangles",
+                    "backend",
+                    "build s",
+                    "ns/ray",
+                    "vs smallest",
+                    "closest Mray/s",
+                    "occlusion Mray/s",
+                    "scene B/tri",
+                    "build peak B/tri",
+                    "total B/tri",
+                    "kept B/tri",
+                ],
+                &rows
+            )
+        )
+    }
+
+    fn targets_table(&self) -> String {
+        let mut rows: Vec<Vec<String>> = Vec::new();
+        for r in self.scenes {
+            let ratio = r.render_1[E].mrays() / r.replay[E].mix_mrays();
+            rows.push(vec![
+                format!(
+                    "{}: render rate ≥ {TARGET_RENDER_VS_RAW} × raw Embree",
+                    r.name
+                ),
+                format!("{ratio:.2}×"),
+                verdict(ratio >= TARGET_RENDER_VS_RAW),
+            ]);
+            let t = r.render_1[O].time.as_secs_f64() / r.render_1[E].time.as_secs_f64();
+            rows.push(vec![
+                format!(
+                    "{}: obvhs render time ≤ {TARGET_OBVHS_VS_EMBREE} × Embree's",
+                    r.name
+                ),
+                format!("{t:.2}×"),
+                verdict(t <= TARGET_OBVHS_VS_EMBREE),
+            ]);
+            for kind in BACKENDS {
+                let k = idx(kind);
+                let sp = r.render_n[k].passes_per_sec() / r.render_1[k].passes_per_sec();
+                let (goal, note) = if self.threads == 2 {
+                    (TARGET_SCALING_2, "")
+                } else {
+                    // Scale the 2-core goal's efficiency to the threads used.
+                    (
+                        TARGET_SCALING_2 / 2.0 * self.threads as f64,
+                        " (2-core goal's efficiency)",
+                    )
+                };
+                rows.push(vec![
+                    format!(
+                        "{}: {kind} scaling 1 → {} threads ≥ {goal:.2}×{note}",
+                        r.name, self.threads
+                    ),
+                    format!("{sp:.2}×"),
+                    verdict(sp >= goal),
+                ]);
+            }
+        }
+        let first = self.scale.first();
+        let large: Vec<&ScaleResult> = self.scale.iter().filter(|s| s.triangles >= LARGE).collect();
+        if large.is_empty() {
+            rows.push(vec![
+                "per-ray cost and memory at 1M+ triangles".into(),
+                "not measured (raise --max-triangles or drop it)".into(),
+                "n/a".into(),
+            ]);
+        }
+        for step in &large {
+            for kind in BACKENDS {
+                let k = idx(kind);
+                if let Some(f) = first {
+                    let g = step.replay[k].mix_ns() / f.replay[k].mix_ns();
+                    rows.push(vec![
+                        format!(
+                            "{kind}: per-ray cost {} → {} triangles ≤ {TARGET_COST_GROWTH}×",
+                            f.triangles, step.triangles
+                        ),
+                        format!("{g:.2}×"),
+                        verdict(g <= TARGET_COST_GROWTH),
+                    ]);
+                }
+                match &step.memory[k] {
+                    Ok(m) => {
+                        let b = m.total_per_triangle();
+                        rows.push(vec![
+                            format!(
+                                "{kind}: peak memory at {} triangles ≤ {TARGET_BYTES_PER_TRI} B/tri",
+                                step.triangles
+                            ),
+                            format!(
+                                "{b:.0} B/tri (scene {:.0} + build {:.0})",
+                                m.scene as f64 / m.triangles.max(1) as f64,
+                                m.build_per_triangle()
+                            ),
+                            verdict(b <= TARGET_BYTES_PER_TRI),
+                        ]);
+                    }
+                    Err(e) => rows.push(vec![
+                        format!("{kind}: peak memory at {} triangles", step.triangles),
+                        format!("not measured ({e})"),
+                        "n/a".into(),
+                    ]),
+                }
+            }
+        }
+        format!(
+            "### Targets\n\n{}",
+            table(&["target", "measured", "status"], &rows)
+        )
+    }
+}
