@@ -141,12 +141,14 @@ impl ObvhsAccel {
     /// Primitives that can never be hit are left out: zero-area triangles and shapes
     /// with non-finite bounds (e.g. a cylinder with a zero axis).
     pub fn build_with(scene: &Scene, params: BvhBuildParams) -> Result<Self, AccelError> {
-        let mut prims = Vec::with_capacity(scene.triangle_count() + scene.shapes.len());
-        let mut ids = Vec::with_capacity(prims.capacity());
-        let mut aabbs = Vec::with_capacity(prims.capacity());
-        let mut push = |prim: Prim, id: (u32, u32), (lo, hi): (Vec3, Vec3)| {
+        // Only ids and boxes exist while obvhs builds (its builder's own temporaries are
+        // the bulk of the peak); the primitives are copied out afterwards, already in
+        // leaf order, so they are never held twice.
+        let capacity = scene.triangle_count() + scene.shapes.len();
+        let mut ids: Vec<(u32, u32)> = Vec::with_capacity(capacity);
+        let mut aabbs = Vec::with_capacity(capacity);
+        let mut push = |id: (u32, u32), (lo, hi): (Vec3, Vec3)| {
             if lo.is_finite() && hi.is_finite() {
-                prims.push(prim);
                 ids.push(id);
                 aabbs.push(Aabb::new(lo.into(), hi.into()));
             }
@@ -170,24 +172,19 @@ impl ObvhsAccel {
                         let i = u32::try_from(i).map_err(|_| {
                             AccelError::Unsupported("more than 2^32 triangles in a mesh".into())
                         })?;
-                        push(
-                            Prim::Triangle([a, b, c]),
-                            (g, i),
-                            (a.min(b).min(c), a.max(b).max(c)),
-                        );
+                        push((g, i), (a.min(b).min(c), a.max(b).max(c)));
                     }
                 }
-                Shape::Sphere(s) => push(Prim::Sphere(*s), (g, 0), shape.bounds()),
-                Shape::Cylinder(c) => push(Prim::Cylinder(*c), (g, 0), shape.bounds()),
+                Shape::Sphere(_) | Shape::Cylinder(_) => push((g, 0), shape.bounds()),
             }
         }
-        if prims.len() >= u32::MAX as usize {
+        if ids.len() >= u32::MAX as usize {
             return Err(AccelError::Unsupported("more than 2^32 primitives".into()));
         }
-        if prims.is_empty() {
+        if ids.is_empty() {
             return Ok(ObvhsAccel {
                 bvh: CwBvh::default(),
-                prims,
+                prims: Vec::new(),
                 ids,
             });
         }
@@ -205,9 +202,23 @@ impl ObvhsAccel {
             *b = Aabb::new(b.min - pad, b.max + pad);
         }
         let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
-        let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]);
-        let ids = bvh.primitive_indices.iter().map(|&i| ids[i as usize]);
-        let (prims, ids) = (prims.collect(), ids.collect());
+        drop(aabbs);
+        let ids: Vec<(u32, u32)> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| ids[i as usize])
+            .collect();
+        let prims = ids
+            .iter()
+            .map(|&(g, i)| match &scene.shapes[g as usize] {
+                // Indices were checked in range above, while collecting the boxes.
+                Shape::Mesh(m) => {
+                    Prim::Triangle(m.triangles[i as usize].map(|k| m.positions[k as usize]))
+                }
+                Shape::Sphere(s) => Prim::Sphere(*s),
+                Shape::Cylinder(c) => Prim::Cylinder(*c),
+            })
+            .collect();
         Ok(ObvhsAccel { bvh, prims, ids })
     }
 
