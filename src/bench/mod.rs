@@ -169,8 +169,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
+/// Built backends (order of [`BACKENDS`]) and their build times.
+type Built = (Vec<Box<dyn Accel>>, Vec<Duration>);
+
 /// Builds every backend over `scene`, timing each build.
-fn build_all(scene: &Scene) -> Result<(Vec<Box<dyn Accel>>, Vec<Duration>)> {
+fn build_all(scene: &Scene) -> Result<Built> {
     let mut accels = Vec::new();
     let mut times = Vec::new();
     for kind in BACKENDS {

@@ -297,7 +297,7 @@ impl Report<'_> {
                     "{}: render rate ≥ {TARGET_RENDER_VS_RAW} × raw Embree",
                     r.name
                 ),
-                format!("{ratio:.2}×"),
+                format!("{ratio:.3}×"),
                 verdict(ratio >= TARGET_RENDER_VS_RAW),
             ]);
             let t = r.render_1[O].time.as_secs_f64() / r.render_1[E].time.as_secs_f64();
@@ -306,7 +306,7 @@ impl Report<'_> {
                     "{}: obvhs render time ≤ {TARGET_OBVHS_VS_EMBREE} × Embree's",
                     r.name
                 ),
-                format!("{t:.2}×"),
+                format!("{t:.3}×"),
                 verdict(t <= TARGET_OBVHS_VS_EMBREE),
             ]);
             for kind in BACKENDS {
@@ -326,7 +326,7 @@ impl Report<'_> {
                         "{}: {kind} scaling 1 → {} threads ≥ {goal:.2}×{note}",
                         r.name, self.threads
                     ),
-                    format!("{sp:.2}×"),
+                    format!("{sp:.3}×"),
                     verdict(sp >= goal),
                 ]);
             }
@@ -350,7 +350,7 @@ impl Report<'_> {
                             "{kind}: per-ray cost {} → {} triangles ≤ {TARGET_COST_GROWTH}×",
                             f.triangles, step.triangles
                         ),
-                        format!("{g:.2}×"),
+                        format!("{g:.3}×"),
                         verdict(g <= TARGET_COST_GROWTH),
                     ]);
                 }
