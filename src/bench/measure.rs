@@ -4,6 +4,11 @@
 //! other work only ever makes a run slower, so the minimum is the best estimate of what
 //! the code itself costs. Backends are measured alternately within each repetition so a
 //! burst of outside load hits both alike.
+//!
+//! Single-thread measurements also read the thread's on-CPU time (the first field of
+//! `/proc/thread-self/schedstat`, in nanoseconds): when other processes compete for the
+//! cores, wall time includes the time the thread waited for a core, on-CPU time does
+//! not. On an idle machine the two agree.
 
 use super::record::RecordedRays;
 use crate::accel::Accel;
@@ -24,6 +29,52 @@ pub fn mrays(rays: usize, time: Duration) -> f64 {
 /// Nanoseconds per ray.
 pub fn ns_per_ray(rays: usize, time: Duration) -> f64 {
     time.as_secs_f64() * 1e9 / rays.max(1) as f64
+}
+
+/// Wall time and on-CPU time of one piece of work (or the fastest of several).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Times {
+    /// Elapsed wall-clock time.
+    pub wall: Duration,
+    /// Time the thread was running; `None` when the kernel does not report it.
+    pub cpu: Option<Duration>,
+}
+
+impl Times {
+    /// Nothing measured yet: the identity of [`Times::min`].
+    pub const NONE: Times = Times {
+        wall: Duration::MAX,
+        cpu: Some(Duration::MAX),
+    };
+
+    /// The faster of two measurements, per clock.
+    pub fn min(self, o: Times) -> Times {
+        Times {
+            wall: self.wall.min(o.wall),
+            cpu: self.cpu.zip(o.cpu).map(|(a, b)| a.min(b)),
+        }
+    }
+
+    /// On-CPU time where known, else wall time.
+    pub fn best(&self) -> Duration {
+        self.cpu.unwrap_or(self.wall)
+    }
+}
+
+/// The calling thread's on-CPU time so far, if the kernel reports it.
+pub fn thread_cpu() -> Option<Duration> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
+/// Runs `f` on the calling thread and measures it.
+pub fn timed<R>(f: impl FnOnce() -> R) -> (R, Times) {
+    let (c0, t0) = (thread_cpu(), Instant::now());
+    let r = f();
+    let wall = t0.elapsed();
+    let cpu = c0.zip(thread_cpu()).map(|(a, b)| b.saturating_sub(a));
+    (r, Times { wall, cpu })
 }
 
 /// Traces every ray as a closest-hit query on the calling thread; returns the wall time.
@@ -56,36 +107,49 @@ pub struct Replay {
     /// Rays replayed as occlusion queries.
     pub occlusion_rays: usize,
     /// Fastest time for all closest-hit queries.
-    pub closest: Duration,
+    pub closest: Times,
     /// Fastest time for all occlusion queries.
-    pub occlusion: Duration,
+    pub occlusion: Times,
 }
 
 impl Replay {
-    /// Closest-hit Mray/s.
+    /// Closest-hit Mray/s (on-CPU time where known).
     pub fn closest_mrays(&self) -> f64 {
-        mrays(self.closest_rays, self.closest)
+        mrays(self.closest_rays, self.closest.best())
     }
 
-    /// Occlusion Mray/s.
+    /// Occlusion Mray/s (on-CPU time where known).
     pub fn occlusion_mrays(&self) -> f64 {
-        mrays(self.occlusion_rays, self.occlusion)
+        mrays(self.occlusion_rays, self.occlusion.best())
     }
 
-    /// Mray/s over the whole mix (both kinds, in the proportion the render traced them).
+    /// Mray/s over the whole mix (both kinds, in the proportion the render traced them),
+    /// on-CPU time where known.
     pub fn mix_mrays(&self) -> f64 {
-        mrays(
-            self.closest_rays + self.occlusion_rays,
-            self.closest + self.occlusion,
-        )
+        mrays(self.rays(), self.closest.best() + self.occlusion.best())
     }
 
-    /// Nanoseconds per ray over the whole mix.
+    /// Mray/s over the whole mix by wall time.
+    pub fn mix_mrays_wall(&self) -> f64 {
+        mrays(self.rays(), self.closest.wall + self.occlusion.wall)
+    }
+
+    /// Nanoseconds per ray over the whole mix (on-CPU time where known).
     pub fn mix_ns(&self) -> f64 {
-        ns_per_ray(
-            self.closest_rays + self.occlusion_rays,
-            self.closest + self.occlusion,
-        )
+        ns_per_ray(self.rays(), self.closest.best() + self.occlusion.best())
+    }
+
+    fn rays(&self) -> usize {
+        self.closest_rays + self.occlusion_rays
+    }
+
+    /// The faster of two replays of the same rays, per query kind and clock.
+    pub fn min(self, o: Replay) -> Replay {
+        Replay {
+            closest: self.closest.min(o.closest),
+            occlusion: self.occlusion.min(o.occlusion),
+            ..self
+        }
     }
 }
 
@@ -97,14 +161,16 @@ pub fn replay(accels: &[&dyn Accel], rays: &RecordedRays, reps: u32) -> Vec<Repl
         .map(|_| Replay {
             closest_rays: rays.closest.len(),
             occlusion_rays: rays.occlusion.len(),
-            closest: Duration::MAX,
-            occlusion: Duration::MAX,
+            closest: Times::NONE,
+            occlusion: Times::NONE,
         })
         .collect();
     for _ in 0..reps.max(1) {
         for (accel, r) in accels.iter().zip(out.iter_mut()) {
-            r.closest = r.closest.min(time_closest(*accel, &rays.closest));
-            r.occlusion = r.occlusion.min(time_occluded(*accel, &rays.occlusion));
+            let (_, t) = timed(|| time_closest(*accel, &rays.closest));
+            r.closest = r.closest.min(t);
+            let (_, t) = timed(|| time_occluded(*accel, &rays.occlusion));
+            r.occlusion = r.occlusion.min(t);
         }
     }
     out
@@ -119,19 +185,26 @@ pub struct RenderTiming {
     pub threads: usize,
     /// Rays one render traced.
     pub rays: RayCounts,
-    /// Sum of the pass times of the fastest render.
-    pub time: Duration,
+    /// Sum of the pass times of the fastest render (wall), and on one thread the
+    /// worker's on-CPU time over the same passes.
+    pub time: Times,
 }
 
 impl RenderTiming {
-    /// The render's own ray rate: rays traced ÷ wall time of its passes.
+    /// The render's own ray rate: rays traced ÷ time of its passes (on-CPU time where
+    /// known, i.e. on one thread).
     pub fn mrays(&self) -> f64 {
-        mrays(self.rays.total() as usize, self.time)
+        mrays(self.rays.total() as usize, self.time.best())
     }
 
-    /// Passes per second.
+    /// The render's own ray rate by wall time.
+    pub fn mrays_wall(&self) -> f64 {
+        mrays(self.rays.total() as usize, self.time.wall)
+    }
+
+    /// Passes per second by wall time.
     pub fn passes_per_sec(&self) -> f64 {
-        self.passes as f64 / self.time.as_secs_f64().max(1e-12)
+        self.passes as f64 / self.time.wall.as_secs_f64().max(1e-12)
     }
 }
 
@@ -160,24 +233,71 @@ pub fn time_renders(
             passes,
             threads,
             rays: RayCounts::default(),
-            time: Duration::MAX,
+            time: Times::NONE,
         })
         .collect();
     for _ in 0..reps.max(1) {
         for (accel, timing) in accels.iter().zip(out.iter_mut()) {
-            let mut pass_time = Duration::ZERO;
+            let mut wall = Duration::ZERO;
+            // With one thread every pass runs on the worker that runs the observer, so
+            // its on-CPU clock read at the last pass covers the whole render.
+            let mut cpu_end = None;
             let mut observer = |_: &Film, r: &PassReport| {
-                pass_time += r.pass_time;
+                wall += r.pass_time;
+                cpu_end = thread_cpu();
                 Control::Continue
             };
-            let result = pool.install(|| render::render(scene, *accel, &settings, &mut observer));
-            if pass_time < timing.time {
-                timing.time = pass_time;
+            let (result, cpu) = pool.install(|| {
+                let start = thread_cpu();
+                let out = render::render(scene, *accel, &settings, &mut observer);
+                (out, start)
+            });
+            let cpu = match (threads, cpu, cpu_end) {
+                (1, Some(a), Some(b)) => Some(b.saturating_sub(a)),
+                _ => None,
+            };
+            let t = Times { wall, cpu };
+            if t.best() < timing.time.best() {
                 timing.rays = result.rays;
             }
+            timing.time = timing.time.min(t);
         }
     }
     Ok(out)
+}
+
+/// A fixed amount of pure arithmetic (no memory traffic), for the scaling control.
+fn spin(iterations: u64) -> u64 {
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    for _ in 0..iterations {
+        // xorshift64
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+    }
+    black_box(x)
+}
+
+/// The speed-up the machine offers right now: the same arithmetic loop run once on
+/// one thread, then on `threads` threads at once (each doing the full amount), fastest
+/// of `reps`. An idle machine gives about `threads`; other processes on the cores give
+/// less, and no render can scale better than this.
+pub fn control_scaling(threads: usize, reps: u32) -> f64 {
+    const WORK: u64 = 20_000_000;
+    let (mut one, mut many) = (Duration::MAX, Duration::MAX);
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        spin(WORK);
+        one = one.min(t0.elapsed());
+        let t0 = Instant::now();
+        std::thread::scope(|s| {
+            for _ in 0..threads {
+                s.spawn(|| spin(WORK));
+            }
+        });
+        many = many.min(t0.elapsed());
+    }
+    threads as f64 * one.as_secs_f64() / many.as_secs_f64().max(1e-12)
 }
 
 /// One jittered camera ray per pixel of the scene's image, drawn from the same random

@@ -103,6 +103,9 @@ pub struct SceneResult {
     pub render_1: Vec<RenderTiming>,
     /// The render on all threads, per backend.
     pub render_n: Vec<RenderTiming>,
+    /// The best speed-up a trivially parallel loop got on the same threads, measured in
+    /// turn with the renders ([`measure::control_scaling`]).
+    pub control_scaling: f64,
 }
 
 /// Everything measured on one step of the scale series.
@@ -215,21 +218,28 @@ fn measure_scene(
         rays.closest.len(),
         rays.occlusion.len()
     );
-    let replay = measure::replay(&refs, &rays, args.reps);
-    eprintln!("bench: {name}: timing renders on 1 and {threads} threads");
-    let time = |t| {
-        measure::time_renders(
-            &scene,
-            &refs,
-            args.integrator,
-            args.passes,
-            args.seed,
-            t,
-            args.reps,
-        )
-    };
-    let render_1 = time(1)?;
-    let render_n = time(threads)?;
+    eprintln!("bench: {name}: timing replays and renders on 1 and {threads} threads");
+    let time =
+        |t| measure::time_renders(&scene, &refs, args.integrator, args.passes, args.seed, t, 1);
+    // Replays, renders and the scaling control take turns within each repetition, so a
+    // change of outside load between phases cannot skew their ratios.
+    let mut replay = measure::replay(&refs, &rays, 1);
+    let mut render_1 = time(1)?;
+    let mut control_scaling = measure::control_scaling(threads, 1);
+    let mut render_n = time(threads)?;
+    for _ in 1..args.reps {
+        let faster = |a: &mut Vec<RenderTiming>, b: Vec<RenderTiming>| {
+            for (x, y) in a.iter_mut().zip(b) {
+                x.time = x.time.min(y.time);
+            }
+        };
+        for (x, y) in replay.iter_mut().zip(measure::replay(&refs, &rays, 1)) {
+            *x = x.min(y);
+        }
+        faster(&mut render_1, time(1)?);
+        control_scaling = control_scaling.max(measure::control_scaling(threads, 1));
+        faster(&mut render_n, time(threads)?);
+    }
     Ok(SceneResult {
         name: name.to_string(),
         triangles: scene.triangle_count(),
@@ -239,6 +249,7 @@ fn measure_scene(
         replay,
         render_1,
         render_n,
+        control_scaling,
     })
 }
 

@@ -103,6 +103,9 @@ impl Report<'_> {
             a.reps,
             self.elapsed.as_secs_f64()
         );
+        if super::measure::thread_cpu().is_none() {
+            s += "**No per-thread CPU clock here: \"on-CPU\" numbers below are wall time.**\n\n";
+        }
         s += &self.throughput_table();
         s += &self.render_table();
         s += &self.scaling_table();
@@ -137,7 +140,7 @@ impl Report<'_> {
             })
             .collect();
         format!(
-            "### Ray throughput on the recorded mix (1 thread, Mray/s)\n\n{}\n",
+            "### Ray throughput on the recorded mix (1 thread, Mray/s by on-CPU time)\n\n{}\n",
             table(
                 &[
                     "scene",
@@ -164,35 +167,39 @@ impl Report<'_> {
                 let k = idx(kind);
                 let (render, raw) = (&r.render_1[k], &r.replay[k]);
                 let raw_embree = r.replay[E].mix_mrays();
+                let ms =
+                    |d: Duration| format!("{:.1}", d.as_secs_f64() * 1e3 / render.passes as f64);
                 rows.push(vec![
                     r.name.clone(),
                     kind.to_string(),
-                    format!(
-                        "{:.1}",
-                        render.time.as_secs_f64() * 1e3 / render.passes as f64
-                    ),
+                    ms(render.time.wall),
+                    render.time.cpu.map_or_else(|| "n/a".into(), ms),
                     mb(render.mrays()),
                     mb(raw.mix_mrays()),
                     format!("{:.2}", render.mrays() / raw.mix_mrays()),
                     format!("{:.2}", render.mrays() / raw_embree),
+                    format!("{:.2}", render.mrays_wall() / r.replay[E].mix_mrays_wall()),
                     format!(
                         "{:.2}",
-                        render.time.as_secs_f64() / r.render_1[E].time.as_secs_f64()
+                        render.time.best().as_secs_f64() / r.render_1[E].time.best().as_secs_f64()
                     ),
                 ]);
             }
         }
         format!(
-            "### Render ray rate vs raw ray rate on the same rays (1 thread)\n\n{}\n",
+            "### Render ray rate vs raw ray rate on the same rays (1 thread)\n\n\
+             Rates by on-CPU time; the wall-time ratio is given beside.\n\n{}\n",
             table(
                 &[
                     "scene",
                     "backend",
-                    "ms per pass",
+                    "ms per pass (wall)",
+                    "ms per pass (on CPU)",
                     "render Mray/s",
                     "raw Mray/s (this backend)",
                     "render ÷ raw (this backend)",
                     "render ÷ raw Embree",
+                    "same, by wall time",
                     "render time ÷ Embree's",
                 ],
                 &rows
@@ -206,17 +213,23 @@ impl Report<'_> {
             for kind in BACKENDS {
                 let k = idx(kind);
                 let (one, n) = (&r.render_1[k], &r.render_n[k]);
+                let sp = n.passes_per_sec() / one.passes_per_sec();
                 rows.push(vec![
                     r.name.clone(),
                     kind.to_string(),
                     format!("{:.2}", one.passes_per_sec()),
                     format!("{:.2}", n.passes_per_sec()),
-                    format!("{:.2}×", n.passes_per_sec() / one.passes_per_sec()),
+                    format!("{sp:.2}×"),
+                    format!("{:.2}×", r.control_scaling),
+                    format!("{:.0} %", 100.0 * sp / r.control_scaling),
                 ]);
             }
         }
         format!(
-            "### Thread scaling (render passes per second)\n\n{}\n",
+            "### Thread scaling (render passes per second, wall time)\n\n\
+             `control` is the speed-up of a trivially parallel arithmetic loop on the same \
+             threads, measured in turn with the renders: what the machine offers at the moment (other \
+             processes on the cores lower it). `of control` = render speed-up ÷ control.\n\n{}\n",
             table(
                 &[
                     "scene",
@@ -224,6 +237,8 @@ impl Report<'_> {
                     "1 thread",
                     &format!("{} threads", self.threads),
                     "speed-up",
+                    "control",
+                    "of control",
                 ],
                 &rows
             )
@@ -265,7 +280,7 @@ impl Report<'_> {
             }
         }
         format!(
-            "### Scale series: the room with a dense mesh (each scene's own recorded mix, 1 thread)\n\n\
+            "### Scale series: the room with a dense mesh (each scene's own recorded mix, 1 thread, on-CPU time)\n\n\
              Memory in bytes per triangle of the scene: `scene` = resident growth from generating \
              the scene, `build peak` = peak growth while building the backend, `total` = scene + \
              build peak, `kept` = growth still resident after the build.\n\n{}\n",
@@ -292,21 +307,25 @@ impl Report<'_> {
         let mut rows: Vec<Vec<String>> = Vec::new();
         for r in self.scenes {
             let ratio = r.render_1[E].mrays() / r.replay[E].mix_mrays();
+            let ratio_wall = r.render_1[E].mrays_wall() / r.replay[E].mix_mrays_wall();
             rows.push(vec![
                 format!(
                     "{}: render rate ≥ {TARGET_RENDER_VS_RAW} × raw Embree",
                     r.name
                 ),
-                format!("{ratio:.3}×"),
+                format!("{ratio:.3}× on CPU ({ratio_wall:.3}× by wall time)"),
                 verdict(ratio >= TARGET_RENDER_VS_RAW),
             ]);
-            let t = r.render_1[O].time.as_secs_f64() / r.render_1[E].time.as_secs_f64();
+            let t =
+                r.render_1[O].time.best().as_secs_f64() / r.render_1[E].time.best().as_secs_f64();
+            let t_wall =
+                r.render_1[O].time.wall.as_secs_f64() / r.render_1[E].time.wall.as_secs_f64();
             rows.push(vec![
                 format!(
                     "{}: obvhs render time ≤ {TARGET_OBVHS_VS_EMBREE} × Embree's",
                     r.name
                 ),
-                format!("{t:.3}×"),
+                format!("{t:.3}× on CPU ({t_wall:.3}× by wall time)"),
                 verdict(t <= TARGET_OBVHS_VS_EMBREE),
             ]);
             for kind in BACKENDS {
@@ -326,7 +345,10 @@ impl Report<'_> {
                         "{}: {kind} scaling 1 → {} threads ≥ {goal:.2}×{note}",
                         r.name, self.threads
                     ),
-                    format!("{sp:.3}×"),
+                    format!(
+                        "{sp:.3}× (a parallel loop got {:.2}× at the time)",
+                        r.control_scaling
+                    ),
                     verdict(sp >= goal),
                 ]);
             }
