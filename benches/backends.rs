@@ -6,7 +6,9 @@
 //! `cargo bench --bench backends -- --quick` skips the 4M scene; the full run includes it.
 
 use criterion::measurement::WallTime;
-use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
+use criterion::{
+    BenchmarkGroup, Criterion, SamplingMode, Throughput, criterion_group, criterion_main,
+};
 use pathlight::accel::{Accel, BackendKind, build};
 use pathlight::bench::{BACKENDS, SCALE_STEPS, measure, record};
 use pathlight::integrator::Strategy;
@@ -77,6 +79,9 @@ fn backends(c: &mut Criterion) {
         {
             let mut group = c.benchmark_group(format!("build/{name}"));
             configure(&mut group, heavy);
+            // Builds of the large scenes take seconds: one build per iteration, not the
+            // linear ramp of 1 + 2 + … + 10 iterations.
+            group.sampling_mode(SamplingMode::Flat);
             for kind in BACKENDS {
                 group.bench_function(kind.name(), |b| {
                     b.iter(|| build(kind, black_box(&scene)).expect("backend builds"))
