@@ -68,6 +68,20 @@ pub fn thread_cpu() -> Option<Duration> {
     Some(Duration::from_nanos(ns))
 }
 
+/// On-CPU time of every live thread of this process, summed (what `threads` threads
+/// of a render burn between two reads, while the pool is alive).
+pub fn process_cpu() -> Option<Duration> {
+    let mut total = 0u64;
+    for task in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = task.ok()?.path().join("schedstat");
+        // A thread may end between listing and reading: skip it.
+        if let Ok(s) = std::fs::read_to_string(path) {
+            total += s.split_whitespace().next()?.parse::<u64>().ok()?;
+        }
+    }
+    Some(Duration::from_nanos(total))
+}
+
 /// Runs `f` on the calling thread and measures it.
 pub fn timed<R>(f: impl FnOnce() -> R) -> (R, Times) {
     let (c0, t0) = (thread_cpu(), Instant::now());
@@ -188,6 +202,9 @@ pub struct RenderTiming {
     /// Sum of the pass times of the fastest render (wall), and on one thread the
     /// worker's on-CPU time over the same passes.
     pub time: Times,
+    /// The least on-CPU time of all the process's threads over one render (any thread
+    /// count): the work, whatever the cores were doing otherwise.
+    pub work: Option<Duration>,
 }
 
 impl RenderTiming {
@@ -234,6 +251,7 @@ pub fn time_renders(
             threads,
             rays: RayCounts::default(),
             time: Times::NONE,
+            work: Some(Duration::MAX),
         })
         .collect();
     for _ in 0..reps.max(1) {
@@ -247,11 +265,14 @@ pub fn time_renders(
                 cpu_end = thread_cpu();
                 Control::Continue
             };
+            let work0 = process_cpu();
             let (result, cpu) = pool.install(|| {
                 let start = thread_cpu();
                 let out = render::render(scene, *accel, &settings, &mut observer);
                 (out, start)
             });
+            let work = work0.zip(process_cpu()).map(|(a, b)| b.saturating_sub(a));
+            timing.work = timing.work.zip(work).map(|(a, b)| a.min(b));
             let cpu = match (threads, cpu, cpu_end) {
                 (1, Some(a), Some(b)) => Some(b.saturating_sub(a)),
                 _ => None,

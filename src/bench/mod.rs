@@ -231,6 +231,7 @@ fn measure_scene(
         let faster = |a: &mut Vec<RenderTiming>, b: Vec<RenderTiming>| {
             for (x, y) in a.iter_mut().zip(b) {
                 x.time = x.time.min(y.time);
+                x.work = x.work.zip(y.work).map(|(p, q)| p.min(q));
             }
         };
         for (x, y) in replay.iter_mut().zip(measure::replay(&refs, &rays, 1)) {
