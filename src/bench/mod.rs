@@ -283,3 +283,64 @@ fn measure_scale_step(target: usize, args: &BenchArgs) -> Result<ScaleResult> {
         memory,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        bench: BenchArgs,
+    }
+
+    #[test]
+    fn one_run_fills_every_table() {
+        let args = Cli::parse_from([
+            "bench",
+            "--width",
+            "32",
+            "--passes",
+            "1",
+            "--reps",
+            "1",
+            "--max-triangles",
+            "5000",
+            "--no-memory",
+        ])
+        .bench;
+        let scene =
+            measure_scene("test scene", scene::bundled_test_scene().scene, &args, 2).unwrap();
+        assert_eq!(scene.size, (32, 24));
+        assert_eq!(scene.replay.len(), BACKENDS.len());
+        let step = measure_scale_step(5_000, &args).unwrap();
+        assert!(step.triangles >= 5_000);
+        assert!(step.memory.iter().all(|m| m.is_err()));
+        let report = report::Report {
+            args: &args,
+            threads: 2,
+            scenes: &[scene],
+            scale: &[step],
+            elapsed: Duration::from_secs(1),
+            load_start: None,
+        };
+        let md = report.markdown();
+        for heading in [
+            "### Ray throughput",
+            "### Render ray rate",
+            "### Thread scaling",
+            "### Scale series",
+            "### Targets",
+        ] {
+            assert!(md.contains(heading), "{heading} missing in\n{md}");
+        }
+        // Four scene targets plus the note that the 1M+ steps were not run.
+        let targets = md.split("### Targets").nth(1).unwrap();
+        assert_eq!(
+            targets.matches("met |").count() + targets.matches("**missed**").count(),
+            4
+        );
+        assert!(targets.contains("not measured"));
+    }
+}
