@@ -68,18 +68,35 @@ pub fn thread_cpu() -> Option<Duration> {
     Some(Duration::from_nanos(ns))
 }
 
-/// On-CPU time of every live thread of this process, summed (what `threads` threads
-/// of a render burn between two reads, while the pool is alive).
-pub fn process_cpu() -> Option<Duration> {
-    let mut total = 0u64;
+/// On-CPU nanoseconds of every live thread of this process, by thread id.
+pub fn cpu_snapshot() -> Option<Vec<(u64, u64)>> {
+    let mut out = Vec::new();
     for task in std::fs::read_dir("/proc/self/task").ok()? {
-        let path = task.ok()?.path().join("schedstat");
+        let path = task.ok()?.path();
+        let Some(tid) = path.file_name().and_then(|n| n.to_str()?.parse().ok()) else {
+            continue;
+        };
         // A thread may end between listing and reading: skip it.
-        if let Ok(s) = std::fs::read_to_string(path) {
-            total += s.split_whitespace().next()?.parse::<u64>().ok()?;
+        if let Ok(s) = std::fs::read_to_string(path.join("schedstat")) {
+            out.push((tid, s.split_whitespace().next()?.parse().ok()?));
         }
     }
-    Some(Duration::from_nanos(total))
+    Some(out)
+}
+
+/// On-CPU time the process's threads spent since `before` (a [`cpu_snapshot`]).
+/// Threads that ended meanwhile (an earlier pool winding down) are left out rather
+/// than subtracted; threads that started meanwhile count in full.
+pub fn cpu_since(before: &[(u64, u64)]) -> Option<Duration> {
+    let now = cpu_snapshot()?;
+    let ns = now
+        .iter()
+        .map(|&(tid, t)| {
+            let t0 = before.iter().find(|b| b.0 == tid).map_or(0, |b| b.1);
+            t.saturating_sub(t0)
+        })
+        .sum();
+    Some(Duration::from_nanos(ns))
 }
 
 /// Runs `f` on the calling thread and measures it.
@@ -265,13 +282,13 @@ pub fn time_renders(
                 cpu_end = thread_cpu();
                 Control::Continue
             };
-            let work0 = process_cpu();
+            let work0 = cpu_snapshot();
             let (result, cpu) = pool.install(|| {
                 let start = thread_cpu();
                 let out = render::render(scene, *accel, &settings, &mut observer);
                 (out, start)
             });
-            let work = work0.zip(process_cpu()).map(|(a, b)| b.saturating_sub(a));
+            let work = work0.and_then(|w| cpu_since(&w));
             timing.work = timing.work.zip(work).map(|(a, b)| a.min(b));
             let cpu = match (threads, cpu, cpu_end) {
                 (1, Some(a), Some(b)) => Some(b.saturating_sub(a)),
