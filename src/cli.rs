@@ -63,13 +63,13 @@ pub struct RenderArgs {
     #[arg(short, long = "output", value_name = "OUT")]
     pub outputs: Vec<PathBuf>,
     /// Passes (samples per pixel). Default 256 when --time is not given either.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_name = "N", value_parser = positive)]
     pub spp: Option<u32>,
     /// Stop after the pass that crosses this many seconds.
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
     /// Also write the image after these pass counts, as NAME-N.EXT beside each output.
-    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
     pub checkpoints: Vec<u32>,
     /// How paths find light.
     #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
@@ -81,17 +81,36 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Worker threads (default: all cores).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    #[arg(long, value_parser = positive)]
     pub threads: Option<u32>,
     /// Override the scene's image width (keeps the camera's vertical field of view).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = image_side)]
     pub width: Option<u32>,
     /// Override the scene's image height.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = image_side)]
     pub height: Option<u32>,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+fn positive(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("'{s}' is not a whole number")),
+    }
+}
+
+fn image_side(s: &str) -> Result<u32, String> {
+    let n = positive(s)?;
+    if n as u64 > scene::MAX_SCREEN_SIDE {
+        return Err(format!(
+            "{n} is over the largest image side, {}",
+            scene::MAX_SCREEN_SIDE
+        ));
+    }
+    Ok(n)
 }
 
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
@@ -199,6 +218,15 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     if let Some(h) = args.height {
         scene.height = h;
+    }
+    let pixels = scene.width as u64 * scene.height as u64;
+    if pixels > scene::MAX_SCREEN_PIXELS {
+        bail!(
+            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 24 bytes per pixel)",
+            scene.width,
+            scene.height,
+            scene::MAX_SCREEN_PIXELS
+        );
     }
     let max_passes = match (args.spp, args.time) {
         (Some(n), _) => Some(n),

@@ -1,0 +1,230 @@
+//! The command line as a user meets it: bad flags and bad scenes exit non-zero with one
+//! clear line, outputs and checkpoints are written, Ctrl-C leaves a valid image.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn pathlight() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pathlight"))
+}
+
+fn run(args: &[&str], cwd: &Path) -> Output {
+    pathlight()
+        .args(args)
+        .current_dir(cwd)
+        .stdin(Stdio::null())
+        .output()
+        .expect("pathlight runs")
+}
+
+fn tmpdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+/// A failed run: non-zero exit, exactly one line on stderr, containing `needle`.
+fn assert_one_line_error(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success(),
+        "expected failure, got success; stderr: {err}"
+    );
+    let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert!(err.contains(needle), "stderr {err:?} lacks {needle:?}");
+    // clap's usage errors add a usage hint; our own errors are exactly one line.
+    if !err.contains("Usage:") {
+        assert_eq!(lines.len(), 1, "more than one line: {err:?}");
+    }
+}
+
+#[test]
+fn bad_flags_are_refused() {
+    let d = tmpdir();
+    for (args, needle) in [
+        (&["render", "--spp", "0"][..], "--spp"),
+        (&["render", "--spp", "ten"][..], "--spp"),
+        (
+            &["render", "--integrator", "bidir"][..],
+            "unknown integrator 'bidir'",
+        ),
+        (
+            &["render", "--backend", "optix"][..],
+            "unknown backend 'optix'",
+        ),
+        (
+            &["render", "--time", "-3"][..],
+            "--time must be a positive number",
+        ),
+        (&["render", "--threads", "0"][..], "--threads"),
+        (&["render", "--width", "0"][..], "--width"),
+        (&["render", "--checkpoints", "8,x"][..], "--checkpoints"),
+        (&["render", "-o", "image.jpg"][..], "image.jpg"),
+        (
+            &["render", "-o", "no/such/dir/image.png"][..],
+            "no/such/dir",
+        ),
+        (&["frobnicate"][..], "frobnicate"),
+    ] {
+        let out = run(args, d.path());
+        assert_one_line_error(&out, needle);
+    }
+    // Nothing was written by any of the refused runs.
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn bad_scenes_exit_with_file_and_line() {
+    let d = tmpdir();
+    let bad = repo("tests/bad_scenes/unknown_command.scn");
+    let out = run(
+        &["render", bad.to_str().unwrap(), "-o", "x.png", "--spp", "1"],
+        d.path(),
+    );
+    assert_one_line_error(&out, "unknown_command.scn:3: unknown command 'spheer'");
+    let out = run(&["check", "missing.scn"], d.path());
+    assert_one_line_error(&out, "missing.scn");
+    assert!(!d.path().join("x.png").exists());
+}
+
+#[test]
+fn renders_outputs_and_checkpoints() {
+    let d = tmpdir();
+    let out = run(
+        &[
+            "render",
+            "--spp",
+            "4",
+            "--checkpoints",
+            "1,2",
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "-o",
+            "a.exr",
+            "-o",
+            "a.png",
+            "-o",
+            "a.hdr",
+        ],
+        d.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        summary.contains("4 passes") && summary.contains("Mray/s"),
+        "{summary}"
+    );
+    for name in [
+        "a.exr", "a.png", "a.hdr", "a-1.exr", "a-2.exr", "a-1.png", "a-2.hdr",
+    ] {
+        let img = pathlight::film::read_image(&d.path().join(name))
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!((img.width, img.height), (40, 30), "{name}");
+    }
+    // diff of an image with itself: zero error.
+    let out = run(&["diff", "a.exr", "a.exr"], d.path());
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("RMSE"));
+    // check prints a summary.
+    let out = run(
+        &["check", repo("scenes/testscene.scn").to_str().unwrap()],
+        d.path(),
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&out.stdout)
+            .to_lowercase()
+            .contains("triangles")
+    );
+}
+
+#[test]
+fn same_seed_same_file_other_seed_other_file() {
+    let d = tmpdir();
+    let base = [
+        "render", "--spp", "2", "--width", "24", "--height", "18", "--quiet",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["-o", "s0.exr", "--seed", "3"]);
+    let mut b = base.to_vec();
+    b.extend([
+        "-o",
+        "s1.exr",
+        "--seed",
+        "3",
+        "--threads",
+        "1",
+        "--backend",
+        "obvhs",
+    ]);
+    let mut c = base.to_vec();
+    c.extend(["-o", "s2.exr", "--seed", "4"]);
+    for args in [&a, &b, &c] {
+        assert!(run(args, d.path()).status.success());
+    }
+    let img = |n: &str| pathlight::film::read_image(&d.path().join(n)).unwrap();
+    let d01 = pathlight::film::rmse(&img("s0.exr"), &img("s1.exr"));
+    let d02 = pathlight::film::rmse(&img("s0.exr"), &img("s2.exr"));
+    assert!(
+        d01 < 1e-4 * d02.max(1e-3),
+        "same seed differs: {d01} vs {d02}"
+    );
+    assert!(d02 > 0.0);
+}
+
+#[test]
+fn interrupt_writes_the_image_so_far() {
+    let d = tmpdir();
+    let mut child = pathlight()
+        .args([
+            "render", "--spp", "1000000", "--width", "32", "--height", "24", "-o", "int.exr",
+            "--quiet",
+        ])
+        .current_dir(d.path())
+        .stdin(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let t0 = Instant::now();
+    let out = loop {
+        if let Some(_s) = child.try_wait().unwrap() {
+            break child.wait_with_output().unwrap();
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "render did not stop after SIGINT"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("interrupted: the image holds"), "{err}");
+    let img = pathlight::film::read_image(&d.path().join("int.exr")).unwrap();
+    assert_eq!((img.width, img.height), (32, 24));
+    assert!(img.data.iter().any(|p| p[1] > 0.0));
+    // No temporary files left beside it.
+    let names: Vec<_> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
