@@ -56,7 +56,7 @@ fn bad_flags_are_refused() {
             "unknown backend 'optix'",
         ),
         (
-            &["render", "--time", "-3"][..],
+            &["render", "--time=-3"][..],
             "--time must be a positive number",
         ),
         (&["render", "--threads", "0"][..], "--threads"),
