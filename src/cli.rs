@@ -23,7 +23,8 @@ Examples:
   pathlight render scenes/testscene.scn -o room.exr --spp 1024 --checkpoints 8,256
   pathlight render scene.scn -o quick.png --time 30 --integrator mis --backend obvhs
   pathlight check scenes/testscene.scn        load a scene and print its summary
-  pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)";
+  pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)
+  pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes";
 
 /// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
 /// on Embree or obvhs).
@@ -44,6 +45,13 @@ pub enum Command {
     Check {
         /// The `.scn` file (the bundled test scene when omitted).
         scene: Option<PathBuf>,
+    },
+    /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
+    /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
+    ScaleSeries {
+        /// Output folder.
+        #[arg(default_value = "target/scale")]
+        dir: PathBuf,
     },
     /// Compare two images: per-channel means, relative mean difference, RMSE.
     Diff {
@@ -151,6 +159,14 @@ pub fn run(cli: Cli) -> Result<()> {
             let loaded = load(scene.as_deref())?;
             print_notes(&loaded);
             println!("{}", loaded.scene.summary());
+            Ok(())
+        }
+        Command::ScaleSeries { dir } => {
+            let files = scene::write_scale_series(&dir)
+                .with_context(|| format!("cannot write the scale series into {}", dir.display()))?;
+            for f in files {
+                println!("{}", f.display());
+            }
             Ok(())
         }
         Command::Diff { a, b } => {
