@@ -100,6 +100,9 @@ pub struct RenderArgs {
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Also print the scene loader's minor remarks.
+    #[arg(short, long)]
+    pub verbose: bool,
 }
 
 fn positive(s: &str) -> Result<u32, String> {
@@ -144,6 +147,7 @@ impl Default for RenderArgs {
             width: None,
             height: None,
             quiet: false,
+            verbose: false,
         }
     }
 }
@@ -157,7 +161,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => run_render(&args),
         Command::Check { scene } => {
             let loaded = load(scene.as_deref())?;
-            print_notes(&loaded);
+            print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
             Ok(())
         }
@@ -187,9 +191,14 @@ pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
     })
 }
 
-fn print_notes(loaded: &LoadedScene) {
+fn print_notes(loaded: &LoadedScene, verbose: bool) {
     for n in &loaded.notes {
         eprintln!("{n}");
+    }
+    if verbose {
+        for n in &loaded.details {
+            eprintln!("{n}");
+        }
     }
 }
 
@@ -226,7 +235,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     let mut loaded = load(args.scene.as_deref())?;
     if !args.quiet {
-        print_notes(&loaded);
+        print_notes(&loaded, args.verbose);
     }
     let scene = &mut loaded.scene;
     if let Some(w) = args.width {

@@ -126,11 +126,12 @@ fn every_command() {
         }
         other => panic!("mesh is {other:?}"),
     }
-    assert_eq!(l.notes.len(), 1, "{:?}", l.notes);
+    assert!(l.notes.is_empty(), "{:?}", l.notes);
+    assert_eq!(l.details.len(), 1, "{:?}", l.details);
     assert!(
-        l.notes[0].starts_with("all.scn:4: note: 'ambient' is ignored"),
+        l.details[0].starts_with("all.scn:4: note: 'ambient' is ignored"),
         "{:?}",
-        l.notes
+        l.details
     );
 }
 
@@ -246,7 +247,8 @@ fn bundled_scene_counts() {
         .filter(|x| matches!(x, Shape::Mesh(m) if !m.normals.is_empty()))
         .count();
     assert_eq!(smooth, 2);
-    assert_eq!(l.notes.len(), 1, "{:?}", l.notes);
+    assert!(l.notes.is_empty(), "{:?}", l.notes);
+    assert_eq!(l.details.len(), 1, "{:?}", l.details);
     // The committed file and the bundled copy are the same scene.
     let disk = load_scene(&root().join("scenes/testscene.scn")).unwrap();
     assert_eq!(disk.scene.shapes, s.shapes);

@@ -46,6 +46,8 @@ pub struct LoadedScene {
     pub scene: Scene,
     /// Non-fatal remarks, one line each (`FILE:LINE: note: …`), for the user to see.
     pub notes: Vec<String>,
+    /// Remarks worth showing only at verbose level (e.g. "'ambient' is ignored").
+    pub details: Vec<String>,
     /// Where the scene came from: the path or name it was loaded under.
     pub source: String,
 }
@@ -97,6 +99,7 @@ pub fn parse_scene(
         shapes: Vec::new(),
         lights: Vec::new(),
         notes: Vec::new(),
+        details: Vec::new(),
         ambient_noted: false,
     };
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -131,6 +134,7 @@ struct SceneParser<'a> {
     shapes: Vec<Shape>,
     lights: Vec<SphereLight>,
     notes: Vec<String>,
+    details: Vec<String>,
     ambient_noted: bool,
 }
 
@@ -170,7 +174,11 @@ impl SceneParser<'_> {
                 numbers(cmd, args, &["r", "g", "b"], 3)?;
                 if !self.ambient_noted {
                     self.ambient_noted = true;
-                    self.note("'ambient' is ignored (a path tracer computes indirect light)");
+                    let line = format!(
+                        "{}:{}: note: 'ambient' is ignored (a path tracer computes indirect light)",
+                        self.name, self.line
+                    );
+                    self.details.push(line);
                 }
                 Ok(())
             }
@@ -406,6 +414,7 @@ impl SceneParser<'_> {
                 lights: self.lights,
             },
             notes: self.notes,
+            details: self.details,
             source: self.name.to_string(),
         })
     }
