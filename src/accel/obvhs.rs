@@ -21,7 +21,8 @@
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
 
-use super::{Accel, AccelError, Hit, shapes};
+use super::shapes::{self, TriangleRay};
+use super::{Accel, AccelError, Hit};
 use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, Scene, Shape, Sphere};
 use glam::{UVec2, Vec3A};
@@ -68,13 +69,14 @@ enum Prim {
 }
 
 impl Prim {
-    /// Exact intersection on the caller's ray: `(t, cylinder part, u, v)`.
+    /// Exact intersection on the caller's ray (`pre` prepared from it):
+    /// `(t, cylinder part, u, v)`.
     #[inline(always)]
-    fn intersect(&self, ray: &Ray) -> Option<(f32, u32, f32, f32)> {
+    fn intersect(&self, pre: &TriangleRay, ray: &Ray) -> Option<(f32, u32, f32, f32)> {
         match self {
-            Prim::Triangle([a, b, c]) => {
-                shapes::intersect_triangle(ray, *a, *b, *c).map(|(t, u, v)| (t, 0, u, v))
-            }
+            // Zero-area triangles were left out at build time.
+            Prim::Triangle([a, b, c]) => shapes::intersect_triangle_prepared(pre, ray, *a, *b, *c)
+                .map(|(t, u, v)| (t, 0, u, v)),
             Prim::Sphere(s) => shapes::intersect_sphere(ray, s).map(|t| (t, 0, 0.0, 0.0)),
             Prim::Cylinder(c) => {
                 shapes::intersect_cylinder(ray, c).map(|(t, part)| (t, part as u32, 0.0, 0.0))
@@ -226,6 +228,7 @@ impl Accel for ObvhsAccel {
         if !ray.is_valid() || self.prims.is_empty() {
             return None;
         }
+        let pre = TriangleRay::new(ray)?;
         let mut r = *ray;
         let mut tr = TraversalRay::new(ray);
         let mut best: Option<(usize, f32, u32, f32, f32)> = None;
@@ -238,7 +241,7 @@ impl Accel for ObvhsAccel {
             node.intersect_ray(&tr.ray, state.oct_inv4),
             {
                 let i = state.primitive_id as usize;
-                if let Some((t, part, u, v)) = self.prims[i].intersect(&r) {
+                if let Some((t, part, u, v)) = self.prims[i].intersect(&pre, &r) {
                     r.tmax = t;
                     tr.set_tmax(t);
                     best = Some((i, t, part, u, v));
@@ -265,11 +268,14 @@ impl Accel for ObvhsAccel {
         if !ray.is_valid() || self.prims.is_empty() {
             return false;
         }
+        let Some(pre) = TriangleRay::new(ray) else {
+            return false;
+        };
         let tr = TraversalRay::new(ray);
         // `ray_traverse_miss` stops at the first primitive whose returned t is below the
         // traversal tmax; 0 means "hit", infinity "keep going".
         !self.bvh.ray_traverse_miss(tr.ray, |_, i| {
-            if self.prims[i].intersect(ray).is_some() {
+            if self.prims[i].intersect(&pre, ray).is_some() {
                 0.0
             } else {
                 f32::INFINITY

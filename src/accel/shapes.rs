@@ -1,6 +1,8 @@
 //! Exact ray intersection with the analytic primitives (spheres, capped cylinders) and
-//! with triangles. Shared by the obvhs backend, the brute-force reference and Embree's
-//! user geometries, so every backend resolves these shapes with the same arithmetic.
+//! with triangles. Spheres and cylinders are shared by every backend (Embree calls them
+//! from its user geometries), so they resolve with the same arithmetic everywhere;
+//! triangles use the watertight test of Woop, Benthin and Wald here (brute force and
+//! obvhs), and Embree's own watertight test there.
 //!
 //! Every function returns the smallest `t` in `[tmin, tmax)`.
 
@@ -83,29 +85,117 @@ pub fn intersect_cylinder(ray: &Ray, c: &Cylinder) -> Option<(f32, CylinderPart)
     best
 }
 
-/// Ray–triangle intersection (Möller–Trumbore, double-sided). Returns `(t, u, v)` with
-/// the hit point `(1−u−v)·a + u·b + v·c`.
+/// A ray prepared for [`intersect_triangle_prepared`]: the shear that maps the ray
+/// direction onto the +z axis of a permuted coordinate frame (Woop, Benthin and Wald
+/// 2013, "Watertight Ray/Triangle Intersection", JCGT 2(1)).
+///
+/// The permutation and shear are stored as the three rows of a matrix with one or two
+/// non-zero entries each; the products with the zero entries are exact zeros, so
+/// `row · p` rounds exactly like the paper's `p[kx] − Sx·p[kz]`.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleRay {
+    origin: Vec3,
+    /// `e_kx − Sx·e_kz`, `e_ky − Sy·e_kz`, `Sz·e_kz`.
+    rows: [Vec3; 3],
+}
+
+impl TriangleRay {
+    /// Prepares `ray`; `None` when its direction has no finite, non-zero component to
+    /// shear along (such a ray hits no triangle).
+    #[inline]
+    pub fn new(ray: &Ray) -> Option<Self> {
+        let d = ray.dir;
+        let ad = d.abs();
+        // The dominant axis; ties go to the later axis, as in the paper.
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z { 0 } else { 2 }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let (mut kx, mut ky) = ((kz + 1) % 3, (kz + 2) % 3);
+        // Keep the winding (the sign of U, V, W) independent of the direction's sign.
+        if d[kz] < 0.0 {
+            std::mem::swap(&mut kx, &mut ky);
+        }
+        let dz = d[kz];
+        if !(dz != 0.0 && dz.is_finite()) {
+            return None;
+        }
+        let (sx, sy, sz) = (d[kx] / dz, d[ky] / dz, 1.0 / dz);
+        let unit = |k: usize| Vec3::AXES[k];
+        Some(TriangleRay {
+            origin: ray.origin,
+            rows: [
+                unit(kx) - sx * unit(kz),
+                unit(ky) - sy * unit(kz),
+                sz * unit(kz),
+            ],
+        })
+    }
+
+    /// A vertex in the ray's sheared frame: `(x, y)` on the plane through the origin
+    /// perpendicular to the ray, and the depth `z` in units of `ray.dir`.
+    #[inline(always)]
+    fn project(&self, p: Vec3) -> Vec3 {
+        let q = p - self.origin;
+        Vec3::new(
+            self.rows[0].dot(q),
+            self.rows[1].dot(q),
+            self.rows[2].dot(q),
+        )
+    }
+}
+
+/// Ray–triangle intersection, watertight and double-sided (Woop, Benthin and Wald 2013).
+/// Returns `(t, u, v)` with the hit point `(1−u−v)·a + u·b + v·c`.
+///
+/// Watertight: a ray through a shared edge or vertex hits at least one of the triangles
+/// around it (the edge functions of a shared edge are computed from the same projected
+/// vertices, so they are exact negations of each other, and an exact zero is re-checked
+/// in `f64`). `t` is a convex combination of the vertex depths, so it always lies within
+/// the triangle's extent along the ray, even for a ray in the triangle's plane.
+/// Zero-area triangles never hit.
 pub fn intersect_triangle(ray: &Ray, a: Vec3, b: Vec3, c: Vec3) -> Option<(f32, f32, f32)> {
-    let e1 = b - a;
-    let e2 = c - a;
-    let pv = ray.dir.cross(e2);
-    let det = e1.dot(pv);
+    if (b - a).cross(c - a) == Vec3::ZERO {
+        return None;
+    }
+    intersect_triangle_prepared(&TriangleRay::new(ray)?, ray, a, b, c)
+}
+
+/// [`intersect_triangle`] with the per-ray set-up done once in `pre` (built from a ray
+/// with the same origin and direction as `ray`; `ray` supplies `[tmin, tmax)`). Does
+/// not reject zero-area triangles (their edge functions are rounding noise): callers
+/// leave them out.
+#[inline(always)]
+pub fn intersect_triangle_prepared(
+    pre: &TriangleRay,
+    ray: &Ray,
+    a: Vec3,
+    b: Vec3,
+    c: Vec3,
+) -> Option<(f32, f32, f32)> {
+    let (pa, pb, pc) = (pre.project(a), pre.project(b), pre.project(c));
+    // Edge functions: U for edge bc (the weight of a), V for ca, W for ab.
+    let mut eu = pc.x * pb.y - pc.y * pb.x;
+    let mut ev = pa.x * pc.y - pa.y * pc.x;
+    let mut ew = pb.x * pa.y - pb.y * pa.x;
+    if eu == 0.0 || ev == 0.0 || ew == 0.0 {
+        // The products of two f32 are exact in f64, so the sign of each difference is.
+        let e = |p: Vec3, q: Vec3| (p.x as f64 * q.y as f64 - p.y as f64 * q.x as f64) as f32;
+        (eu, ev, ew) = (e(pc, pb), e(pa, pc), e(pb, pa));
+    }
+    if (eu < 0.0 || ev < 0.0 || ew < 0.0) && (eu > 0.0 || ev > 0.0 || ew > 0.0) {
+        return None;
+    }
+    let det = eu + ev + ew;
     if det == 0.0 || !det.is_finite() {
         return None;
     }
     let inv = 1.0 / det;
-    let tv = ray.origin - a;
-    let u = tv.dot(pv) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let qv = tv.cross(e1);
-    let v = ray.dir.dot(qv) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(qv) * inv;
-    (t >= ray.tmin && t < ray.tmax).then_some((t, u, v))
+    let t = (eu * pa.z + ev * pb.z + ew * pc.z) * inv;
+    (t >= ray.tmin && t < ray.tmax).then_some((t, ev * inv, ew * inv))
 }
 
 fn first_in(ray: &Ray, t0: f32, t1: f32) -> Option<f32> {
@@ -200,5 +290,95 @@ mod tests {
             intersect_triangle(&Ray::new(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z), a, b, 2.0 * b)
                 .is_none()
         );
+    }
+    #[test]
+    fn triangle_test_is_watertight_on_shared_edges_and_vertices() {
+        // A fan of six triangles around a vertex, off-axis and not axis-aligned, so the
+        // edges are not representable exactly in the ray's frame. It is gently curved
+        // and the rays are steep, so the fan never folds over itself as seen from a ray
+        // (a ray through a silhouette edge may rightly miss both of its triangles).
+        let centre = Vec3::new(0.3, -0.2, 0.7);
+        let ring: Vec<Vec3> = (0..6)
+            .map(|k| {
+                let phi = k as f32 * std::f32::consts::TAU / 6.0 + 0.1;
+                centre + Vec3::new(phi.cos(), phi.sin(), 0.1 * (2.0 * phi).sin())
+            })
+            .collect();
+        let tris: Vec<[Vec3; 3]> = (0..6)
+            .map(|k| [centre, ring[k], ring[(k + 1) % 6]])
+            .collect();
+        let mut seed = 0x1234_5678_u32;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        for i in 0..20_000 {
+            // Aim at the centre vertex or at a point of a spoke (a shared edge).
+            let k = i % 6;
+            let target = if i % 7 == 0 {
+                centre
+            } else {
+                centre + rnd() * (ring[k] - centre)
+            };
+            let o = target + Vec3::new(rnd() - 0.5, rnd() - 0.5, 1.0 + rnd()) * 4.0;
+            let ray = Ray::new(o, target - o);
+            let hits = tris
+                .iter()
+                .filter(|[a, b, c]| intersect_triangle(&ray, *a, *b, *c).is_some())
+                .count();
+            assert!(hits >= 1, "ray {ray:?} leaks through the fan");
+        }
+    }
+
+    #[test]
+    fn in_plane_ray_reports_t_inside_the_triangle() {
+        let (a, b, c) = (
+            Vec3::new(-1.5, -0.65, 0.83),
+            Vec3::new(-1.34, -0.64, 0.82),
+            Vec3::new(-1.42, -0.58, 0.92),
+        );
+        let p = (a + b + c) / 3.0;
+        for k in 0..1000 {
+            let s = k as f32 / 1000.0;
+            let d = (s * (b - a) + (1.0 - s) * (c - a)).normalize();
+            let o = p - 2.5 * d;
+            if let Some((t, u, v)) = intersect_triangle(&Ray::new(o, d), a, b, c) {
+                // Within the triangle's extent along the ray (2.5 ± its size).
+                assert!((t - 2.5).abs() < 0.2, "t = {t}");
+                assert!(u >= 0.0 && v >= 0.0 && u + v <= 1.0 + 1e-6, "{u} {v}");
+            }
+        }
+    }
+
+    #[test]
+    fn triangle_barycentrics_follow_the_hit_convention() {
+        let (a, b, c) = (
+            Vec3::new(1.0, 0.2, -0.3),
+            Vec3::new(-0.4, 1.1, 0.5),
+            Vec3::new(0.3, -0.8, 1.2),
+        );
+        for (u, v) in [(0.1, 0.2), (0.7, 0.1), (0.3, 0.6), (0.25, 0.25)] {
+            let p = (1.0 - u - v) * a + u * b + v * c;
+            for dir in [
+                Vec3::new(0.2, 0.1, -1.0),
+                Vec3::new(-1.0, 0.3, 0.2),
+                -Vec3::Y,
+            ] {
+                let o = p - 3.0 * dir;
+                let (t, hu, hv) = intersect_triangle(&Ray::new(o, dir), a, b, c).unwrap();
+                assert!((t - 3.0).abs() < 1e-5, "{t}");
+                assert!((hu - u).abs() < 1e-5 && (hv - v).abs() < 1e-5, "{hu} {hv}");
+                // The prepared form answers the same.
+                let pre = TriangleRay::new(&Ray::new(o, dir)).unwrap();
+                let r = Ray::new(o, dir);
+                assert_eq!(
+                    intersect_triangle_prepared(&pre, &r, a, b, c),
+                    Some((t, hu, hv))
+                );
+            }
+        }
+        assert!(TriangleRay::new(&Ray::new(a, Vec3::ZERO)).is_none());
     }
 }

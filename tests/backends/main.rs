@@ -8,11 +8,22 @@
 //!   i.e. ~1e-6; secondary rays hit at tiny `t`, where a purely relative bound would be
 //!   meaningless).
 //! * Different primitives, or hit-vs-miss, are *ambiguous* (not wrong) only when the
-//!   reference hit is within `EDGE_EPS` (barycentric, or relative on a cylinder rim) of
-//!   an edge, or grazing (|cos| between ray and normal below `GRAZE_COS`). Those are
-//!   counted per ray kind and bounded; anything else fails.
+//!   hit in question is uncertain within rounding: on a triangle, the ray's line passes
+//!   within `EDGE_REL` of one of its edges (this covers rays aimed at edges and rays in
+//!   the triangle's plane alike, see `compare::TriGeom::clearance`); on a sphere or
+//!   cylinder, the ray is tangent (|cos| below `GRAZE_COS`) or next to a rim. Those are
+//!   counted per ray kind and bounded per group (`compare::GROUPS`); anything else fails.
+//!
+//! What the disagreements with Embree are (see `diagnose.rs` for the listing): Embree's
+//! watertight triangle test and ours break exact ties differently. Rays aimed at an
+//! edge or vertex hit either neighbour at the same `t`, or, on a silhouette edge of a
+//! convex mesh, hit the edge or pass it (then hit whatever is behind): clearance ~1e-8.
+//! Rays in a triangle's plane (sin of the angle ~1e-8) hit that triangle, or the edge
+//! of a neighbour they enter through, or not: clearance ~0. No disagreement between
+//! Embree and the reference has a clearance above ~1e-6.
 
 mod compare;
+mod diagnose;
 mod edge_cases;
 
 use compare::*;
@@ -113,7 +124,7 @@ fn every_backend_agrees_with_brute_force() {
         }
 
         let mut total = Counts::default();
-        let mut groups = [Counts::default(); 3];
+        let mut groups = [Counts::default(); GROUPS.len()];
         for k in RayKind::ALL {
             let c = per_kind.get(&k).copied().unwrap_or_default();
             total.add(&c);
@@ -129,35 +140,31 @@ fn every_backend_agrees_with_brute_force() {
             );
         }
         let frac = |c: &Counts| c.ambiguous() as f64 / c.rays.max(1) as f64;
+        let by_group: Vec<String> = GROUPS
+            .iter()
+            .zip(&groups)
+            .map(|((name, _), c)| format!("{name} {:.3}%", 100.0 * frac(c)))
+            .collect();
         println!(
-            "{kind}: {} rays, {} agree, {} ambiguous ({:.3}%: random {:.3}%, grazing {:.3}%, \
-             edge-aimed {:.3}%), {} fail; occlusion {} checks, {} ambiguous, {} fail; \
-             occluded with tmax = t exactly (informational): {}",
+            "{kind}: {} rays, {} agree, {} ambiguous ({:.3}%: {}), {} fail; occlusion {} \
+             checks, {} ambiguous, {} fail; occluded with tmax = t exactly \
+             (informational): {}",
             total.rays,
             total.agree,
             total.ambiguous(),
             100.0 * frac(&total),
-            100.0 * frac(&groups[0]),
-            100.0 * frac(&groups[1]),
-            100.0 * frac(&groups[2]),
+            by_group.join(", "),
             total.fail,
             occ_checks,
             occ_ambiguous,
             occ_fail,
             at_tmax
         );
-        for (g, bound) in [
-            MAX_AMBIGUOUS_RANDOM,
-            MAX_AMBIGUOUS_GRAZING,
-            MAX_AMBIGUOUS_EDGE_AIMED,
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        for ((name, bound), c) in GROUPS.iter().zip(&groups) {
             assert!(
-                frac(&groups[g]) <= bound,
-                "{kind}: ambiguous fraction {} in ray group {g} exceeds {bound}",
-                frac(&groups[g])
+                frac(c) <= *bound,
+                "{kind}: ambiguous fraction {} in the {name} rays exceeds {bound}",
+                frac(c)
             );
         }
         assert!(
