@@ -40,8 +40,9 @@ pub const UV_TOL: f32 = 1e-3;
 /// Ambiguous rays allowed among the kinds that are not aimed at edges, planes or
 /// tangents (Outside, Inside, Offset, BeyondFirst). A disagreement needs the ray within
 /// the two tests' rounding (~1e-7 of the scale) of an edge of the hit triangle: for
-/// triangles ~0.1 across that is a fraction ~1e-5 of the hits, ~1 of these 70 000 rays.
-/// The bound allows a few times that; a traversal bug shows up as a `Fail`.
+/// triangles ~0.1 across that is a few in 1e5 of the hits, ~1 of these 70 000 rays
+/// (measured: 0). The bound allows several times that (Embree's arithmetic may differ
+/// with the CPU's vector width); a traversal bug shows up as a `Fail`.
 pub const MAX_AMBIGUOUS_RANDOM: f64 = 1e-4;
 /// Tangent rays (SphereTangent, CylinderGrazing). Spheres and cylinders use the same
 /// exact routines in every backend, so only a tangent ray that happens to cross a

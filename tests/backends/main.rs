@@ -17,10 +17,11 @@
 //! What the disagreements with Embree are (see `diagnose.rs` for the listing): Embree's
 //! watertight triangle test and ours break exact ties differently. Rays aimed at an
 //! edge or vertex hit either neighbour at the same `t`, or, on a silhouette edge of a
-//! convex mesh, hit the edge or pass it (then hit whatever is behind): clearance ~1e-8.
-//! Rays in a triangle's plane (sin of the angle ~1e-8) hit that triangle, or the edge
-//! of a neighbour they enter through, or not: clearance ~0. No disagreement between
-//! Embree and the reference has a clearance above ~1e-6.
+//! convex mesh, hit the edge or pass it (then hit whatever is behind). Rays in a
+//! triangle's plane (sin of the angle ~1e-8) hit that triangle, or the edge of a
+//! neighbour they enter through, or not. Measured over the 100k rays (Embree 3.13 and
+//! 4.4, identical): every disagreement has a clearance below 1e-6, most 1e-10–1e-8,
+//! against the 1e-5 the rule allows.
 
 mod compare;
 mod diagnose;
