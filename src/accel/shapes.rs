@@ -120,7 +120,7 @@ impl TriangleRay {
             std::mem::swap(&mut kx, &mut ky);
         }
         let dz = d[kz];
-        if !(dz != 0.0 && dz.is_finite()) {
+        if dz == 0.0 || !dz.is_finite() {
             return None;
         }
         let (sx, sy, sz) = (d[kx] / dz, d[ky] / dz, 1.0 / dz);
