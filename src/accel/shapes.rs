@@ -195,7 +195,33 @@ pub fn intersect_triangle_prepared(
     }
     let inv = 1.0 / det;
     let t = (eu * pa.z + ev * pb.z + ew * pc.z) * inv;
-    (t >= ray.tmin && t < ray.tmax).then_some((t, ev * inv, ew * inv))
+    if !(t >= ray.tmin && t < ray.tmax) || t <= t_error_bound(pa, pb, pc, eu, ev, ew, inv) {
+        return None;
+    }
+    Some((t, ev * inv, ew * inv))
+}
+
+/// A conservative bound on the rounding error of the watertight test's `t` (pbrt-v4,
+/// `Triangle::Intersect`, "ensure that computed triangle t is conservatively greater
+/// than zero"). The error grows with the triangle's extent in the ray's frame, not with
+/// the hit point's coordinates: a ray leaving a large floor a few ULPs above it could
+/// otherwise "hit" the floor again at a tiny positive `t`, behind its true origin.
+#[inline(always)]
+fn t_error_bound(pa: Vec3, pb: Vec3, pc: Vec3, eu: f32, ev: f32, ew: f32, inv_det: f32) -> f32 {
+    // γ(n) = nε / (1 − nε) with ε = 2⁻²⁴, the unit roundoff of f32.
+    let gamma = |n: f32| {
+        let ne = n * (f32::EPSILON * 0.5);
+        ne / (1.0 - ne)
+    };
+    let max_z = pa.z.abs().max(pb.z.abs()).max(pc.z.abs());
+    let max_x = pa.x.abs().max(pb.x.abs()).max(pc.x.abs());
+    let max_y = pa.y.abs().max(pb.y.abs()).max(pc.y.abs());
+    let delta_z = gamma(3.0) * max_z;
+    let delta_x = gamma(5.0) * (max_x + max_z);
+    let delta_y = gamma(5.0) * (max_y + max_z);
+    let delta_e = 2.0 * (gamma(2.0) * max_x * max_y + delta_y * max_x + delta_x * max_y);
+    let max_e = eu.abs().max(ev.abs()).max(ew.abs());
+    3.0 * (gamma(3.0) * max_e * max_z + delta_e * max_z + delta_z * max_e) * inv_det.abs()
 }
 
 fn first_in(ray: &Ray, t0: f32, t1: f32) -> Option<f32> {
@@ -218,6 +244,36 @@ mod tests {
             radius: 1.0,
             material: 0,
         }
+    }
+
+    #[test]
+    fn leaving_a_large_triangle_does_not_hit_it_again() {
+        // A 800-unit floor: the depth error of its vertices (~400·ε) exceeds the robust
+        // origin offset (1.5e-5 near the origin); the t error bound must reject the self-hit.
+        let (a, b, c) = (
+            Vec3::new(-400.0, -400.0, 0.0),
+            Vec3::new(400.0, -400.0, 0.0),
+            Vec3::new(400.0, 400.0, 0.0),
+        );
+        let mut s = crate::sampler::Sampler::new(4, 0, 0);
+        for _ in 0..20_000 {
+            let p = Vec3::new(
+                s.next_f32() * 2.0 - 1.0 + 1.0,
+                s.next_f32() * 2.0 - 1.5,
+                0.0,
+            );
+            let o = crate::math::offset_ray_origin(p, Vec3::Z);
+            let d = crate::material::sample_cosine_hemisphere(s.next_2d());
+            assert!(
+                intersect_triangle(&Ray::new(o, d), a, b, c).is_none(),
+                "{o} {d}"
+            );
+        }
+        // And a ray coming down still hits it.
+        assert!(
+            intersect_triangle(&Ray::new(Vec3::new(100.0, -50.0, 1.0), -Vec3::Z), a, b, c)
+                .is_some()
+        );
     }
 
     #[test]
