@@ -316,11 +316,12 @@ fn spin(iterations: u64) -> u64 {
     black_box(x)
 }
 
-/// The speed-up the machine offers right now: the same arithmetic loop run once on
-/// one thread, then on `threads` threads at once (each doing the full amount), fastest
-/// of `reps`. An idle machine gives about `threads`; other processes on the cores give
-/// less, and no render can scale better than this.
-pub fn control_scaling(threads: usize, reps: u32) -> f64 {
+/// Times for the scaling control: the same arithmetic loop once on one thread, then on
+/// `threads` threads at once (each doing the full amount), fastest of `reps` each.
+/// The speed-up the machine offers is `threads × one ÷ many` ([`control_speedup`]): an
+/// idle machine gives about `threads`, other processes on the cores give less, and no
+/// render can scale better than that.
+pub fn control_scaling(threads: usize, reps: u32) -> (Duration, Duration) {
     const WORK: u64 = 20_000_000;
     let (mut one, mut many) = (Duration::MAX, Duration::MAX);
     for _ in 0..reps.max(1) {
@@ -335,6 +336,11 @@ pub fn control_scaling(threads: usize, reps: u32) -> f64 {
         });
         many = many.min(t0.elapsed());
     }
+    (one, many)
+}
+
+/// The speed-up from [`control_scaling`]'s times.
+pub fn control_speedup(threads: usize, (one, many): (Duration, Duration)) -> f64 {
     threads as f64 * one.as_secs_f64() / many.as_secs_f64().max(1e-12)
 }
 

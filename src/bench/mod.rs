@@ -103,8 +103,8 @@ pub struct SceneResult {
     pub render_1: Vec<RenderTiming>,
     /// The render on all threads, per backend.
     pub render_n: Vec<RenderTiming>,
-    /// The best speed-up a trivially parallel loop got on the same threads, measured in
-    /// turn with the renders ([`measure::control_scaling`]).
+    /// The speed-up a trivially parallel loop got on the same threads (fastest times on
+    /// each side), measured in turn with the renders ([`measure::control_scaling`]).
     pub control_scaling: f64,
 }
 
@@ -225,7 +225,7 @@ fn measure_scene(
     // change of outside load between phases cannot skew their ratios.
     let mut replay = measure::replay(&refs, &rays, 1);
     let mut render_1 = time(1)?;
-    let mut control_scaling = measure::control_scaling(threads, 1);
+    let mut control = measure::control_scaling(threads, 1);
     let mut render_n = time(threads)?;
     for _ in 1..args.reps {
         let faster = |a: &mut Vec<RenderTiming>, b: Vec<RenderTiming>| {
@@ -238,7 +238,8 @@ fn measure_scene(
             *x = x.min(y);
         }
         faster(&mut render_1, time(1)?);
-        control_scaling = control_scaling.max(measure::control_scaling(threads, 1));
+        let (one, many) = measure::control_scaling(threads, 1);
+        control = (control.0.min(one), control.1.min(many));
         faster(&mut render_n, time(threads)?);
     }
     Ok(SceneResult {
@@ -250,7 +251,7 @@ fn measure_scene(
         replay,
         render_1,
         render_n,
-        control_scaling,
+        control_scaling: measure::control_speedup(threads, control),
     })
 }
 
