@@ -52,6 +52,8 @@ pub enum Command {
         /// Second image, the reference.
         b: PathBuf,
     },
+    /// Compare the strategies' convergence: RMSE against a reference per spp, a plot.
+    Converge(crate::converge::ConvergeArgs),
 }
 
 /// Options of `pathlight render`.
@@ -141,6 +143,7 @@ pub fn run(cli: Cli) -> Result<()> {
             println!("{stats}");
             Ok(())
         }
+        Command::Converge(args) => crate::converge::run(&args),
     }
 }
 

@@ -8,6 +8,7 @@
 pub mod accel;
 pub mod camera;
 pub mod cli;
+pub mod converge;
 pub mod film;
 pub mod integrator;
 pub mod light;
