@@ -100,11 +100,11 @@ fn one_two_five(lo: f64, hi: f64) -> Vec<f64> {
     v
 }
 
-/// A tick value with up to three significant digits, without trailing zeros.
+/// A 1-2-5 tick value in plain decimals (`0.005`, `0.2`, `1`), or `1e-5` style below 1e-4.
 fn format_sig(v: f64) -> String {
-    if v >= 0.01 {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    if v >= 1e-4 {
+        let decimals = (-v.log10()).ceil().max(0.0) as usize;
+        format!("{v:.decimals$}")
     } else {
         format!("{v:.0e}")
     }
@@ -233,4 +233,20 @@ fn write_png(buf: &[u8], w: u32, h: u32, path: &Path) -> Result<()> {
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks() {
+        assert_eq!(powers_of_two(0.8, 20.0), vec![1.0, 2.0, 4.0, 8.0, 16.0]);
+        assert_eq!(
+            one_two_five(0.004, 0.3),
+            vec![0.005, 0.01, 0.02, 0.05, 0.1, 0.2]
+        );
+        let labels: Vec<String> = [0.005, 0.02, 0.5, 1.0, 2e-5].map(format_sig).to_vec();
+        assert_eq!(labels, ["0.005", "0.02", "0.5", "1", "2e-5"]);
+    }
 }
