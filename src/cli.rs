@@ -62,6 +62,8 @@ pub enum Command {
     },
     /// Measure the backends, the render and the scale series; print markdown tables.
     Bench(crate::bench::BenchArgs),
+    /// Compare the strategies' convergence: RMSE against a reference per spp, a plot.
+    Converge(crate::converge::ConvergeArgs),
 }
 
 /// Options of `pathlight render`.
@@ -183,6 +185,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => crate::bench::run(&args),
+        Command::Converge(args) => crate::converge::run(&args),
     }
 }
 

@@ -9,6 +9,7 @@ pub mod accel;
 pub mod bench;
 pub mod camera;
 pub mod cli;
+pub mod converge;
 pub mod film;
 pub mod integrator;
 pub mod light;
