@@ -1,5 +1,6 @@
 //! The `.scn` camera: an eye, an orientation and the tangent of half the vertical
 //! field of view.
+#![forbid(unsafe_code)]
 
 use crate::math::{Quat, Ray, Vec3};
 

@@ -5,6 +5,7 @@
 //! small expectation are pooled (Cochran's rule: expected ≥ 5), and the statistic is
 //! compared with the χ² quantile for significance 1e-4 (Wilson–Hilferty approximation),
 //! as pbrt's and Mitsuba's sampling tests do.
+#![forbid(unsafe_code)]
 
 use crate::math::{Frame, Vec2, Vec3};
 use crate::sampler::Sampler;

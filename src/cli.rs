@@ -1,5 +1,6 @@
 //! The command line: `render` (the default), `check`, `diff`. Only this module (and the
 //! benchmarks) names a backend, touches files or the terminal.
+#![forbid(unsafe_code)]
 
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film};
@@ -84,10 +85,10 @@ pub struct RenderArgs {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub threads: Option<u32>,
     /// Override the scene's image width (keeps the camera's vertical field of view).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=scene::MAX_SCREEN_SIDE as i64))]
     pub width: Option<u32>,
     /// Override the scene's image height.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=16384))]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=scene::MAX_SCREEN_SIDE as i64))]
     pub height: Option<u32>,
     /// No progress bar and no summary.
     #[arg(short, long)]
@@ -199,6 +200,16 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     if let Some(h) = args.height {
         scene.height = h;
+    }
+    // The overrides must respect the parser's bound on the image size as a whole.
+    let pixels = u64::from(scene.width) * u64::from(scene.height);
+    if pixels > scene::MAX_SCREEN_PIXELS {
+        bail!(
+            "image {}x{} has {pixels} pixels (expected at most {}: lower --width or --height)",
+            scene.width,
+            scene.height,
+            scene::MAX_SCREEN_PIXELS
+        );
     }
     let max_passes = match (args.spp, args.time) {
         (Some(n), _) => Some(n),

@@ -4,11 +4,20 @@
 //! ([`accel::Accel`]: Embree or obvhs), an [`integrator`] estimates radiance along camera
 //! rays through it, [`render`] accumulates passes into a [`film::Film`], and the film is
 //! written to a file.
+//!
+//! Unsafe code is denied crate-wide and allowed only in [`accel::embree`], the FFI
+//! layer; every other top-level module also forbids it (which no inner `allow` can
+//! undo), so a new module is covered by the deny and an existing one cannot opt out.
+
+#![deny(unsafe_code)]
 
 pub mod accel;
 pub mod camera;
 pub mod cli;
 pub mod film;
+/// Entry points for the fuzz targets and their regression test (not a stable API).
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod integrator;
 pub mod light;
 pub mod material;

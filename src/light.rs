@@ -1,6 +1,7 @@
 //! Sampling sphere lights: the chapter's `SampleLight`, `PdfLight` and `GeometryFactor`
 //! (uniform points on the sphere's area), and the solid-angle ("visible cone") sampling
 //! that multiple importance sampling uses.
+#![forbid(unsafe_code)]
 
 use crate::math::{Frame, Vec2, Vec3};
 use crate::scene::SphereLight;

@@ -1,6 +1,7 @@
 //! Materials and the BRDF interface (eval / sample / pdf), with the Lambertian BRDF.
 //!
 //! The integrator only talks to [`Brdf`]; glossy microfacet BRDFs plug in here.
+#![forbid(unsafe_code)]
 
 use crate::math::{Frame, Vec2, Vec3};
 use std::f32::consts::PI;

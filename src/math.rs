@@ -1,5 +1,6 @@
 //! Small geometric vocabulary shared by every module: glam re-exports, [`Ray`],
 //! an orthonormal [`Frame`] and a robust ray-origin offset.
+#![forbid(unsafe_code)]
 
 pub use glam::{Quat, Vec2, Vec3};
 

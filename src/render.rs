@@ -6,6 +6,7 @@
 //! and a pass is added to the f64 film in a fixed order, so the image is bit-identical for
 //! any thread count. What to do after a pass — write a checkpoint, stop on a time budget
 //! or Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
+#![forbid(unsafe_code)]
 
 use crate::accel::Accel;
 use crate::film::Film;

@@ -6,6 +6,7 @@
 //! bit-identical for any thread count and any schedule, and two backends consume
 //! identical streams as long as the integrator draws in the same order — which it does,
 //! because it draws the same dimensions whether or not a ray hits.
+#![forbid(unsafe_code)]
 
 use crate::math::Vec2;
 use rand_core::Rng;

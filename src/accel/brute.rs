@@ -1,5 +1,6 @@
 //! The brute-force reference backend: every ray tests every primitive. Slow and simple,
 //! it is the ground truth the other backends are tested against.
+#![forbid(unsafe_code)]
 
 use super::{Accel, AccelError, Hit, shapes};
 use crate::math::Ray;

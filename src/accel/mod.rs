@@ -6,6 +6,8 @@
 //! traversal (`rtcIntersect8/16`) can be added later without touching integrators.
 
 pub mod brute;
+// The FFI layer: the only module allowed unsafe code (see the crate doc).
+#[allow(unsafe_code)]
 pub mod embree;
 pub mod obvhs;
 pub mod shapes;

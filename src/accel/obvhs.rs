@@ -20,6 +20,7 @@
 //!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
+#![forbid(unsafe_code)]
 
 use super::{Accel, AccelError, Hit, shapes};
 use crate::math::{Ray, Vec3};

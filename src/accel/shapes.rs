@@ -3,6 +3,7 @@
 //! user geometries, so every backend resolves these shapes with the same arithmetic.
 //!
 //! Every function returns the smallest `t` in `[tmin, tmax)`.
+#![forbid(unsafe_code)]
 
 use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, CylinderPart, Sphere};
@@ -36,7 +37,7 @@ pub fn intersect_sphere(ray: &Ray, s: &Sphere) -> Option<f32> {
 /// Returns `t` and the part hit.
 pub fn intersect_cylinder(ray: &Ray, c: &Cylinder) -> Option<(f32, CylinderPart)> {
     let len = c.axis.length();
-    if !(len > 0.0) {
+    if len.is_nan() || len <= 0.0 {
         return None;
     }
     let a = c.axis / len;

@@ -13,6 +13,7 @@
 //! `.png` (8-bit, exact sRGB transfer function, clamped to `[0, 1]`) and `.hdr` (Radiance
 //! RGBE). Writes go to a temporary file in the target's directory which is then renamed over
 //! the target, so an interrupted write never leaves a truncated image behind.
+#![forbid(unsafe_code)]
 
 mod diff;
 mod io;

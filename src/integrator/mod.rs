@@ -10,6 +10,7 @@
 //!   power heuristic.
 //!
 //! Integrators see the ray-query backend only through [`crate::accel::Accel`].
+#![forbid(unsafe_code)]
 
 mod path;
 

@@ -143,7 +143,7 @@ impl<'a> PathTracer<'a> {
         let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
         let in_dir = (l.p - p.p).normalize();
         let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0 && p.ng.dot(in_dir) > 0.0;
-        if !(prob > 0.0) || !prob.is_finite() || !facing || !self.visible(p, l.p, counts) {
+        if !prob.is_finite() || prob <= 0.0 || !facing || !self.visible(p, l.p, counts) {
             return Vec3::ZERO;
         }
         brdf.eval(p.ns, wo, in_dir) * light.radiance / prob
@@ -171,7 +171,7 @@ impl<'a> PathTracer<'a> {
         };
         let pdf_light = light.pdf_solid_angle(p.p) / lights.len() as f32;
         let cos = p.ns.dot(in_dir);
-        if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !(pdf_light > 0.0) || !pdf_light.is_finite() {
+        if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
             return Vec3::ZERO;
         }
         if !self.visible(p, l.p, counts) {

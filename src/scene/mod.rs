@@ -3,6 +3,7 @@
 //!
 //! `scene/` knows no backend: backends (`accel/`) build from [`Scene::shapes`] and report
 //! hits in the vocabulary defined here.
+#![forbid(unsafe_code)]
 
 mod bundled;
 mod error;

@@ -11,6 +11,8 @@
 //!   `tfar = next_down(tmax)`, which is exactly `[tmin, tmax)` in floats.
 //! * Version differences (Embree 3 vs 4) are confined to [`compat`].
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 mod callbacks;
 mod compat;
 mod device;
@@ -38,6 +40,38 @@ use embree_sys as sys;
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
 
 /// Embree-backed ray queries over a committed scene.
+///
+/// The value owns everything a query reads: the committed Embree scene, which owns its
+/// device, and the user-geometry data the callbacks point into. Queries take `&self`,
+/// so the borrow checker rules out a query that outlives the backend. Sharing across
+/// threads goes through scoped borrows or an `Arc`, which keeps it alive until the last
+/// clone drops:
+///
+/// ```
+/// use pathlight::accel::{Accel, embree::EmbreeAccel};
+/// use pathlight::math::{Ray, Vec3};
+/// let scene = pathlight::scene::bundled_test_scene().scene;
+/// let accel = EmbreeAccel::build(&scene).expect("builds");
+/// let ray = Ray::new(scene.camera.eye, Vec3::NEG_Z);
+/// let hit = std::thread::scope(|s| s.spawn(|| accel.intersect(&ray)).join());
+/// assert!(hit.is_ok());
+/// drop(accel);
+/// ```
+///
+/// Whereas a thread that could still be querying when the backend is dropped does not
+/// compile (`accel` does not live long enough for a `'static` thread):
+///
+/// ```compile_fail,E0597
+/// use pathlight::accel::{Accel, embree::EmbreeAccel};
+/// use pathlight::math::{Ray, Vec3};
+/// let scene = pathlight::scene::bundled_test_scene().scene;
+/// let accel = EmbreeAccel::build(&scene).expect("builds");
+/// let ray = Ray::new(scene.camera.eye, Vec3::NEG_Z);
+/// let borrowed = &accel;
+/// let query = std::thread::spawn(move || borrowed.intersect(&ray));
+/// drop(accel);
+/// let _ = query.join();
+/// ```
 pub struct EmbreeAccel {
     // Field order is drop order: the Embree scene (and with it the device and every
     // geometry whose callbacks point into `user`) is released before `user`.

@@ -2,6 +2,7 @@
 //! thousand triangles (smooth and flat icospheres, a floor grid, a box), spheres and
 //! capped cylinders, and rays chosen to stress the awkward cases — grazing, in-plane,
 //! edge-aimed, and secondary rays leaving surfaces through [`offset_ray_origin`](crate::math::offset_ray_origin).
+#![forbid(unsafe_code)]
 
 mod meshes;
 mod rays;

@@ -8,7 +8,9 @@
 use super::{MeshData, fan};
 use crate::math::Vec3;
 use ply_rs_bw::parser::{Parser, Reader};
-use ply_rs_bw::ply::{Property, PropertyAccess, PropertyAccessResult};
+use ply_rs_bw::ply::{
+    Encoding, Header, Property, PropertyAccess, PropertyAccessResult, PropertyType, ScalarType,
+};
 use std::io::Cursor;
 
 /// One `vertex` element.
@@ -109,6 +111,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
         .map_err(err)?;
+    check_declared_size(name, &header, bytes)?;
 
     let Some(vdef) = header.elements.get("vertex") else {
         return Err(format!(
@@ -207,6 +210,53 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
         fan(idx, &mut data.triangles);
     }
     Ok(data)
+}
+
+/// Refuses a header that declares more elements than the payload can hold, before
+/// anything is allocated for them: each element needs at least its fixed-size bytes
+/// (binary) or one digit and a separator per property (ASCII). The message gives the
+/// memory the declared counts would take.
+fn check_declared_size(name: &str, header: &Header, bytes: &[u8]) -> Result<(), String> {
+    const END: &[u8] = b"end_header";
+    let body = bytes
+        .windows(END.len())
+        .position(|w| w == END)
+        .map_or(0, |i| bytes.len() - (i + END.len()));
+    let size = |t: &ScalarType| match t {
+        ScalarType::Char | ScalarType::UChar => 1u64,
+        ScalarType::Short | ScalarType::UShort => 2,
+        ScalarType::Int | ScalarType::UInt | ScalarType::Float => 4,
+        ScalarType::Double => 8,
+    };
+    let mut need = 0u64;
+    for def in header.elements.values() {
+        let per: u64 = def
+            .properties
+            .values()
+            .map(|p| match (&header.encoding, &p.data_type) {
+                (Encoding::Ascii, _) => 2,
+                (_, PropertyType::Scalar(t)) => size(t),
+                (_, PropertyType::List(count, _)) => size(count),
+            })
+            .sum();
+        need = need.saturating_add((def.count as u64).saturating_mul(per));
+    }
+    if need <= body as u64 {
+        return Ok(());
+    }
+    let count = |e: &str| header.elements.get(e).map_or(0, |d| d.count as u64);
+    let (nv, nf) = (count("vertex"), count("face"));
+    // Loader memory per element: a vertex record and its position and normal; a face
+    // record and (at least) one triangle.
+    let per_vertex = (std::mem::size_of::<Vertex>() + 2 * std::mem::size_of::<Vec3>()) as u64;
+    let per_face = (std::mem::size_of::<Face>() + std::mem::size_of::<[u32; 3]>()) as u64;
+    let estimate = nv
+        .saturating_mul(per_vertex)
+        .saturating_add(nf.saturating_mul(per_face));
+    Err(format!(
+        "mesh '{name}': the header declares {nv} vertices and {nf} faces (about {} MiB in memory, at least {need} bytes of data) but the file has {body} bytes after the header (expected a complete PLY file)",
+        estimate.div_ceil(1 << 20)
+    ))
 }
 
 /// The library's message on one line, cut to a readable length (its parser errors
