@@ -205,6 +205,17 @@ impl ObvhsAccel {
         for b in &mut aabbs {
             *b = Aabb::new(b.min - pad, b.max + pad);
         }
+        // The tree builder needs finite box extents (it panics on infinite areas).
+        let (lo, hi) = aabbs
+            .iter()
+            .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(l, h), b| {
+                (l.min(b.min), h.max(b.max))
+            });
+        if !(hi - lo).is_finite() {
+            return Err(AccelError::Unsupported(
+                "the scene spans more than single precision can represent".into(),
+            ));
+        }
         let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
         let prims = bvh.primitive_indices.iter().map(|&i| prims[i as usize]);
         let ids = bvh.primitive_indices.iter().map(|&i| ids[i as usize]);

@@ -118,3 +118,14 @@ pub(super) fn orientation(tokens: &[&str]) -> Result<Quat, Msg> {
     }
     Ok(q)
 }
+
+/// A shape's bounds `lo..hi` must be finite: finite inputs can still reach past the
+/// largest `f32` (a centre plus a radius, a corner plus a size).
+pub(super) fn finite_extent(what: &str, lo: Vec3, hi: Vec3) -> Result<(), Msg> {
+    if lo.is_finite() && hi.is_finite() {
+        return Ok(());
+    }
+    Err(format!(
+        "the {what} reaches beyond the largest single-precision number (expected coordinates whose sums stay below 3.4e38)"
+    ))
+}

@@ -31,13 +31,17 @@ use super::{Cylinder, Scene, Shape, Sphere, SphereLight};
 use crate::camera::Camera;
 use crate::material::Material;
 use crate::math::Vec3;
-use args::{non_negative, numbers, orientation, positive};
+use args::{finite_extent, non_negative, numbers, orientation, positive};
 use std::path::Path;
 
 /// Largest image side accepted by `screen`.
 pub const MAX_SCREEN_SIDE: u64 = 16384;
 /// Largest pixel count accepted by `screen` (2^26 = 64 Mpixel).
 pub const MAX_SCREEN_PIXELS: u64 = 1 << 26;
+
+/// Largest distance from the origin (per axis) that a shape may reach: the scene's extent
+/// then stays finite in single precision, with room for the backends' padding.
+pub const MAX_COORDINATE: f32 = 1e38;
 
 /// A parsed scene with the remarks made while reading it.
 #[derive(Clone, Debug)]
@@ -186,6 +190,7 @@ impl SceneParser<'_> {
                 let v = numbers(cmd, args, &["cx", "cy", "cz", "r"], 4)?;
                 positive("sphere radius", v[3])?;
                 let center = Vec3::new(v[0], v[1], v[2]);
+                finite_extent("sphere", center - v[3], center + v[3])?;
                 let material = self.material_index();
                 if let Some(le) = self.current.emission {
                     self.lights.push(SphereLight {
@@ -211,8 +216,9 @@ impl SceneParser<'_> {
                         d.x, d.y, d.z
                     ));
                 }
-                let material = self.surface_material("box")?;
                 let c = Vec3::new(v[0], v[1], v[2]);
+                finite_extent("box", c, c + d)?;
+                let material = self.surface_material("box")?;
                 self.shapes.push(Shape::Mesh(box_mesh(c, c + d, material)));
                 Ok(())
             }
@@ -227,13 +233,15 @@ impl SceneParser<'_> {
                 }
                 positive("cylinder radius", v[6])?;
                 let material = self.surface_material("cylinder")?;
-                let base = Vec3::new(v[0], v[1], v[2]);
-                self.shapes.push(Shape::Cylinder(Cylinder {
-                    base,
+                let cylinder = Cylinder {
+                    base: Vec3::new(v[0], v[1], v[2]),
                     axis,
                     radius: v[6],
                     material,
-                }));
+                };
+                let (lo, hi) = cylinder.bounds();
+                finite_extent("cylinder", lo, hi)?;
+                self.shapes.push(Shape::Cylinder(cylinder));
                 Ok(())
             }
             "mesh" => self.mesh(args),
@@ -390,6 +398,20 @@ impl SceneParser<'_> {
                 "no screen (expected a line 'screen W H' giving the image size)",
             ));
         };
+        let scene_bounds = self.shapes.iter().map(Shape::bounds);
+        if let Some(far) = scene_bounds
+            .map(|(lo, hi)| lo.abs().max(hi.abs()).max_element())
+            .reduce(f32::max)
+            && far > MAX_COORDINATE
+        {
+            return Err(SceneError::new(
+                self.name,
+                0,
+                format!(
+                    "the scene reaches {far:e} from the origin (expected shapes within {MAX_COORDINATE:e}, so that its extent stays finite in single precision)"
+                ),
+            ));
+        }
         if self.lights.is_empty() {
             self.notes.push(format!(
                 "{}: warning: no light in the scene (the image will be black)",
