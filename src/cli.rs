@@ -24,7 +24,8 @@ Examples:
   pathlight render scenes/testscene.scn -o room.exr --spp 1024 --checkpoints 8,256
   pathlight render scene.scn -o quick.png --time 30 --integrator mis --backend obvhs
   pathlight check scenes/testscene.scn        load a scene and print its summary
-  pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)";
+  pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)
+  pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes";
 
 /// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
 /// on Embree or obvhs).
@@ -46,6 +47,13 @@ pub enum Command {
         /// The `.scn` file (the bundled test scene when omitted).
         scene: Option<PathBuf>,
     },
+    /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
+    /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
+    ScaleSeries {
+        /// Output folder.
+        #[arg(default_value = "target/scale")]
+        dir: PathBuf,
+    },
     /// Compare two images: per-channel means, relative mean difference, RMSE.
     Diff {
         /// First image (EXR, HDR or PNG).
@@ -64,13 +72,13 @@ pub struct RenderArgs {
     #[arg(short, long = "output", value_name = "OUT")]
     pub outputs: Vec<PathBuf>,
     /// Passes (samples per pixel). Default 256 when --time is not given either.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_name = "N", value_parser = positive)]
     pub spp: Option<u32>,
     /// Stop after the pass that crosses this many seconds.
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
     /// Also write the image after these pass counts, as NAME-N.EXT beside each output.
-    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
     pub checkpoints: Vec<u32>,
     /// How paths find light.
     #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
@@ -82,17 +90,39 @@ pub struct RenderArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Worker threads (default: all cores).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    #[arg(long, value_parser = positive)]
     pub threads: Option<u32>,
     /// Override the scene's image width (keeps the camera's vertical field of view).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=scene::MAX_SCREEN_SIDE as i64))]
+    #[arg(long, value_parser = image_side)]
     pub width: Option<u32>,
     /// Override the scene's image height.
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=scene::MAX_SCREEN_SIDE as i64))]
+    #[arg(long, value_parser = image_side)]
     pub height: Option<u32>,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Also print the scene loader's minor remarks.
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+fn positive(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("'{s}' is not a whole number")),
+    }
+}
+
+fn image_side(s: &str) -> Result<u32, String> {
+    let n = positive(s)?;
+    if n as u64 > scene::MAX_SCREEN_SIDE {
+        return Err(format!(
+            "{n} is over the largest image side, {}",
+            scene::MAX_SCREEN_SIDE
+        ));
+    }
+    Ok(n)
 }
 
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
@@ -118,6 +148,7 @@ impl Default for RenderArgs {
             width: None,
             height: None,
             quiet: false,
+            verbose: false,
         }
     }
 }
@@ -131,8 +162,16 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => run_render(&args),
         Command::Check { scene } => {
             let loaded = load(scene.as_deref())?;
-            print_notes(&loaded);
+            print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
+            Ok(())
+        }
+        Command::ScaleSeries { dir } => {
+            let files = scene::write_scale_series(&dir)
+                .with_context(|| format!("cannot write the scale series into {}", dir.display()))?;
+            for f in files {
+                println!("{}", f.display());
+            }
             Ok(())
         }
         Command::Diff { a, b } => {
@@ -153,9 +192,14 @@ pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
     })
 }
 
-fn print_notes(loaded: &LoadedScene) {
+fn print_notes(loaded: &LoadedScene, verbose: bool) {
     for n in &loaded.notes {
         eprintln!("{n}");
+    }
+    if verbose {
+        for n in &loaded.details {
+            eprintln!("{n}");
+        }
     }
 }
 
@@ -192,7 +236,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     }
     let mut loaded = load(args.scene.as_deref())?;
     if !args.quiet {
-        print_notes(&loaded);
+        print_notes(&loaded, args.verbose);
     }
     let scene = &mut loaded.scene;
     if let Some(w) = args.width {
@@ -201,11 +245,10 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     if let Some(h) = args.height {
         scene.height = h;
     }
-    // The overrides must respect the parser's bound on the image size as a whole.
-    let pixels = u64::from(scene.width) * u64::from(scene.height);
+    let pixels = scene.width as u64 * scene.height as u64;
     if pixels > scene::MAX_SCREEN_PIXELS {
         bail!(
-            "image {}x{} has {pixels} pixels (expected at most {}: lower --width or --height)",
+            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 24 bytes per pixel)",
             scene.width,
             scene.height,
             scene::MAX_SCREEN_PIXELS
