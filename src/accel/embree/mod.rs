@@ -188,6 +188,15 @@ fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelErr
     Ok(geometry)
 }
 
+/// Embree's bound on ray origin and direction components (`FLT_LARGE`): a ray beyond it
+/// fails Embree's `ray.valid()` assertion, which aborts the process in builds with
+/// assertions on (Debian's). Such rays miss; `.scn` scenes stay far inside the bound.
+const EMBREE_FLT_LARGE: f32 = 1.844e18;
+
+fn in_embree_range(ray: &Ray) -> bool {
+    ray.origin.abs().max(ray.dir.abs()).max_element() <= EMBREE_FLT_LARGE
+}
+
 /// An Embree ray over `[tmin, tfar]`.
 fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
     sys::RTCRay {
@@ -213,7 +222,7 @@ impl Accel for EmbreeAccel {
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        if !ray.is_valid() {
+        if !ray.is_valid() || !in_embree_range(ray) {
             return None;
         }
         let mut rayhit = sys::RTCRayHit {
@@ -238,7 +247,7 @@ impl Accel for EmbreeAccel {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        if !ray.is_valid() {
+        if !ray.is_valid() || !in_embree_range(ray) {
             return false;
         }
         let tfar = if ray.tmax.is_finite() {

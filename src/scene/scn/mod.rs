@@ -39,9 +39,10 @@ pub const MAX_SCREEN_SIDE: u64 = 16384;
 /// Largest pixel count accepted by `screen` (2^26 = 64 Mpixel).
 pub const MAX_SCREEN_PIXELS: u64 = 1 << 26;
 
-/// Largest distance from the origin (per axis) that a shape may reach: the scene's extent
-/// then stays finite in single precision, with room for the backends' padding.
-pub const MAX_COORDINATE: f32 = 1e38;
+/// Largest distance from the origin (per axis) that a shape or the camera may reach:
+/// Embree refuses (asserts on) rays whose origin lies beyond 1.844e18, and the scene's
+/// extent stays finite in single precision with room for the backends' padding.
+pub const MAX_COORDINATE: f32 = 1e18;
 
 /// A parsed scene with the remarks made while reading it.
 #[derive(Clone, Debug)]
@@ -406,7 +407,8 @@ impl SceneParser<'_> {
                 "no screen (expected a line 'screen W H' giving the image size)",
             ));
         };
-        let scene_bounds = self.shapes.iter().map(Shape::bounds);
+        let eye = camera.eye;
+        let scene_bounds = self.shapes.iter().map(Shape::bounds).chain([(eye, eye)]);
         if let Some(far) = scene_bounds
             .map(|(lo, hi)| lo.abs().max(hi.abs()).max_element())
             .reduce(f32::max)
