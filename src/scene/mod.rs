@@ -105,7 +105,10 @@ impl Scene {
         let shape = &self.shapes[hit.geom as usize];
         let (p, ng, ns) = match shape {
             Shape::Sphere(s) => {
-                let n = (ray.at(hit.t) - s.center).normalize();
+                // Far from the origin the hit point may round onto the centre: face the ray.
+                let n = (ray.at(hit.t) - s.center)
+                    .try_normalize()
+                    .unwrap_or(-ray.dir.normalize());
                 // Re-project onto the sphere: the offset origin then starts exactly at the surface.
                 (s.center + n * s.radius, n, n)
             }
