@@ -1,5 +1,6 @@
 //! The command line: `render` (the default), `check`, `diff`. Only this module (and the
 //! benchmarks) names a backend, touches files or the terminal.
+#![forbid(unsafe_code)]
 
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film};

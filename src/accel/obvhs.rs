@@ -20,6 +20,7 @@
 //!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
+#![forbid(unsafe_code)]
 
 use super::shapes::{self, TriangleRay};
 use super::{Accel, AccelError, Hit};
@@ -202,6 +203,17 @@ impl ObvhsAccel {
         let pad = Vec3A::splat(scale * BOX_PAD);
         for b in &mut aabbs {
             *b = Aabb::new(b.min - pad, b.max + pad);
+        }
+        // The tree builder needs finite box extents (it panics on infinite areas).
+        let (lo, hi) = aabbs
+            .iter()
+            .fold((Vec3A::INFINITY, Vec3A::NEG_INFINITY), |(l, h), b| {
+                (l.min(b.min), h.max(b.max))
+            });
+        if !(hi - lo).is_finite() {
+            return Err(AccelError::Unsupported(
+                "the scene spans more than single precision can represent".into(),
+            ));
         }
         let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
         drop(aabbs);

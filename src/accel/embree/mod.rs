@@ -11,6 +11,8 @@
 //!   `tfar = next_down(tmax)`, which is exactly `[tmin, tmax)` in floats.
 //! * Version differences (Embree 3 vs 4) are confined to [`compat`].
 
+#![deny(unsafe_op_in_unsafe_fn)]
+
 mod callbacks;
 mod compat;
 mod device;
@@ -38,6 +40,38 @@ use embree_sys as sys;
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
 
 /// Embree-backed ray queries over a committed scene.
+///
+/// The value owns everything a query reads: the committed Embree scene, which owns its
+/// device, and the user-geometry data the callbacks point into. Queries take `&self`,
+/// so the borrow checker rules out a query that outlives the backend. Sharing across
+/// threads goes through scoped borrows or an `Arc`, which keeps it alive until the last
+/// clone drops:
+///
+/// ```
+/// use pathlight::accel::{Accel, embree::EmbreeAccel};
+/// use pathlight::math::{Ray, Vec3};
+/// let scene = pathlight::scene::bundled_test_scene().scene;
+/// let accel = EmbreeAccel::build(&scene).expect("builds");
+/// let ray = Ray::new(scene.camera.eye, Vec3::NEG_Z);
+/// let hit = std::thread::scope(|s| s.spawn(|| accel.intersect(&ray)).join());
+/// assert!(hit.is_ok());
+/// drop(accel);
+/// ```
+///
+/// Whereas a thread that could still be querying when the backend is dropped does not
+/// compile (`accel` does not live long enough for a `'static` thread):
+///
+/// ```compile_fail,E0597
+/// use pathlight::accel::{Accel, embree::EmbreeAccel};
+/// use pathlight::math::{Ray, Vec3};
+/// let scene = pathlight::scene::bundled_test_scene().scene;
+/// let accel = EmbreeAccel::build(&scene).expect("builds");
+/// let ray = Ray::new(scene.camera.eye, Vec3::NEG_Z);
+/// let borrowed = &accel;
+/// let query = std::thread::spawn(move || borrowed.intersect(&ray));
+/// drop(accel);
+/// let _ = query.join();
+/// ```
 pub struct EmbreeAccel {
     // Field order is drop order: the Embree scene (and with it the device and every
     // geometry whose callbacks point into `user`) is released before `user`.
@@ -154,6 +188,15 @@ fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelErr
     Ok(geometry)
 }
 
+/// Embree's bound on ray origin and direction components (`FLT_LARGE`): a ray beyond it
+/// fails Embree's `ray.valid()` assertion, which aborts the process in builds with
+/// assertions on (Debian's). Such rays miss; `.scn` scenes stay far inside the bound.
+const EMBREE_FLT_LARGE: f32 = 1.844e18;
+
+fn in_embree_range(ray: &Ray) -> bool {
+    ray.origin.abs().max(ray.dir.abs()).max_element() <= EMBREE_FLT_LARGE
+}
+
 /// An Embree ray over `[tmin, tfar]`.
 fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
     sys::RTCRay {
@@ -179,7 +222,7 @@ impl Accel for EmbreeAccel {
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        if !ray.is_valid() {
+        if !ray.is_valid() || !in_embree_range(ray) {
             return None;
         }
         let mut rayhit = sys::RTCRayHit {
@@ -204,7 +247,7 @@ impl Accel for EmbreeAccel {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        if !ray.is_valid() {
+        if !ray.is_valid() || !in_embree_range(ray) {
             return false;
         }
         let tfar = if ray.tmax.is_finite() {
