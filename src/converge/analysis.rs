@@ -72,7 +72,7 @@ impl Curve {
     /// crosses it, interpolated linearly in log-log space. Outside the measured range the
     /// curve is extended with the Monte Carlo slope −1/2 from its first or last point.
     pub fn spp_reaching(&self, target: f64) -> Option<Reach> {
-        if !(target > 0.0) {
+        if target.is_nan() || target <= 0.0 {
             return None;
         }
         let pts: Vec<&Point> = self.points.iter().filter(|p| p.rmse > 0.0).collect();
