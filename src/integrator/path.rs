@@ -15,9 +15,9 @@ use super::{RUSSIAN_ROULETTE_PROB, RayCounts, Strategy};
 use crate::accel::Accel;
 use crate::light::{Light, geometry_factor};
 use crate::material::Brdf;
-use crate::math::{Ray, Vec3, offset_ray_origin};
+use crate::math::{Ray, Vec2, Vec3, offset_ray_origin};
 use crate::sampler::Sampler;
-use crate::scene::{Scene, SurfacePoint};
+use crate::scene::{Scene, SphereLight, SurfacePoint};
 
 /// Shadow rays stop this fraction short of the light point so that the light's own
 /// surface, which the ray reaches at `t ≈ 1`, never counts as a blocker.
@@ -131,15 +131,11 @@ impl<'a> PathTracer<'a> {
         sampler: &mut Sampler,
         counts: &mut RayCounts,
     ) -> Vec3 {
-        let lights = &self.scene.lights;
-        if lights.is_empty() {
+        let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
             return Vec3::ZERO;
-        }
-        let pick = sampler.next_f32();
-        let u = sampler.next_2d();
-        let light = &lights[((pick * lights.len() as f32) as usize).min(lights.len() - 1)];
+        };
         let l = light.sample_area(u); // SampleLight
-        let pdf_light = light.pdf_area() / lights.len() as f32; // PdfLight
+        let pdf_light = light.pdf_area() * pick_pdf; // PdfLight
         let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
         let in_dir = (l.p - p.p).normalize();
         let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0 && p.ng.dot(in_dir) > 0.0;
@@ -159,17 +155,13 @@ impl<'a> PathTracer<'a> {
         sampler: &mut Sampler,
         counts: &mut RayCounts,
     ) -> Vec3 {
-        let lights = &self.scene.lights;
-        if lights.is_empty() {
+        let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
             return Vec3::ZERO;
-        }
-        let pick = sampler.next_f32();
-        let u = sampler.next_2d();
-        let light = &lights[((pick * lights.len() as f32) as usize).min(lights.len() - 1)];
+        };
         let Some((in_dir, l)) = light.sample_solid_angle(p.p, u) else {
             return Vec3::ZERO;
         };
-        let pdf_light = light.pdf_solid_angle(p.p) / lights.len() as f32;
+        let pdf_light = light.pdf_solid_angle(p.p) * pick_pdf;
         let cos = p.ns.dot(in_dir);
         if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
             return Vec3::ZERO;
@@ -180,6 +172,24 @@ impl<'a> PathTracer<'a> {
         let pdf_brdf = brdf.pdf(p.ns, wo, in_dir) * RUSSIAN_ROULETTE_PROB;
         let f = brdf.eval(p.ns, wo, in_dir) * cos;
         power_heuristic(pdf_light, pdf_brdf) * f * light.radiance / pdf_light
+    }
+
+    /// Chooses a light uniformly: the light, the probability of that choice, and two
+    /// more uniform numbers for the point on it. Draws the same three numbers whatever
+    /// which light is chosen, so random streams stay aligned. `None` without lights.
+    fn pick_light(&self, sampler: &mut Sampler) -> Option<(&SphereLight, f32, Vec2)> {
+        let lights = &self.scene.lights;
+        if lights.is_empty() {
+            return None;
+        }
+        let pick = sampler.next_f32();
+        let u = sampler.next_2d();
+        let n = lights.len();
+        Some((
+            &lights[((pick * n as f32) as usize).min(n - 1)],
+            1.0 / n as f32,
+            u,
+        ))
     }
 
     /// Solid-angle density with which [`Self::sample_light_mis`] picks the direction
