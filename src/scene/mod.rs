@@ -7,6 +7,7 @@
 
 mod bundled;
 mod error;
+pub(crate) mod icosahedron;
 pub mod mesh;
 mod scale;
 mod scn;

@@ -45,43 +45,8 @@ fn frequency(target: usize) -> u32 {
 /// within a few percent of `target`), in its own unit-size frame: radius 1 ± 0.14.
 pub fn dense_mesh(target: usize) -> MeshData {
     let nu = frequency(target);
-    let phi = (1.0 + 5f64.sqrt()) / 2.0;
-    let ico: [[f64; 3]; 12] = [
-        [-1.0, phi, 0.0],
-        [1.0, phi, 0.0],
-        [-1.0, -phi, 0.0],
-        [1.0, -phi, 0.0],
-        [0.0, -1.0, phi],
-        [0.0, 1.0, phi],
-        [0.0, -1.0, -phi],
-        [0.0, 1.0, -phi],
-        [phi, 0.0, -1.0],
-        [phi, 0.0, 1.0],
-        [-phi, 0.0, -1.0],
-        [-phi, 0.0, 1.0],
-    ];
-    let faces: [[usize; 3]; 20] = [
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let ico = super::icosahedron::VERTICES;
+    let faces = super::icosahedron::FACES;
     let n = nu as usize;
     let per_face = (n + 1) * (n + 2) / 2;
     let mut data = MeshData {
@@ -90,7 +55,7 @@ pub fn dense_mesh(target: usize) -> MeshData {
         triangles: Vec::with_capacity(20 * n * n),
     };
     for f in faces {
-        let [a, b, c] = f.map(|k| ico[k]);
+        let [a, b, c] = f.map(|k| ico[k as usize]);
         let base = data.positions.len() as u32;
         // Vertex (i, j) of this face: weights (ν − i − j, i, j) on (a, b, c).
         for i in 0..=n {

@@ -1,7 +1,7 @@
 //! Procedural meshes: geodesic spheres, grids, quads and boxes.
 
 use crate::math::Vec3;
-use crate::scene::Mesh;
+use crate::scene::{Mesh, icosahedron};
 use std::collections::HashMap;
 
 /// A geodesic sphere: the icosahedron with each face split `subdivisions` times
@@ -13,46 +13,11 @@ pub fn icosphere(
     material: u32,
     smooth: bool,
 ) -> Mesh {
-    let p = (1.0 + 5f32.sqrt()) / 2.0;
-    let mut dirs: Vec<Vec3> = [
-        (-1.0, p, 0.0),
-        (1.0, p, 0.0),
-        (-1.0, -p, 0.0),
-        (1.0, -p, 0.0),
-        (0.0, -1.0, p),
-        (0.0, 1.0, p),
-        (0.0, -1.0, -p),
-        (0.0, 1.0, -p),
-        (p, 0.0, -1.0),
-        (p, 0.0, 1.0),
-        (-p, 0.0, -1.0),
-        (-p, 0.0, 1.0),
-    ]
-    .into_iter()
-    .map(|(x, y, z)| Vec3::new(x, y, z).normalize())
-    .collect();
-    let mut tris: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let mut dirs: Vec<Vec3> = icosahedron::VERTICES
+        .iter()
+        .map(|v| Vec3::new(v[0] as f32, v[1] as f32, v[2] as f32).normalize())
+        .collect();
+    let mut tris: Vec<[u32; 3]> = icosahedron::FACES.to_vec();
     for _ in 0..subdivisions {
         let mut mid: HashMap<(u32, u32), u32> = HashMap::with_capacity(tris.len() * 2);
         let mut midpoint = |a: u32, b: u32, dirs: &mut Vec<Vec3>| -> u32 {
