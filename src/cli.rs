@@ -25,7 +25,9 @@ Examples:
   pathlight render scene.scn -o quick.png --time 30 --integrator mis --backend obvhs
   pathlight check scenes/testscene.scn        load a scene and print its summary
   pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)
-  pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes";
+  pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes
+  pathlight bench                             backend, render and scaling tables (markdown)
+  pathlight converge --max-spp 1024           RMSE vs passes per strategy, with a plot";
 
 /// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
 /// on Embree or obvhs).
@@ -84,10 +86,10 @@ pub struct RenderArgs {
     /// Also write the image after these pass counts, as NAME-N.EXT beside each output.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
     pub checkpoints: Vec<u32>,
-    /// How paths find light.
+    /// How paths find light: implicit, explicit (next-event estimation) or mis.
     #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
     pub integrator: Strategy,
-    /// The ray-query backend.
+    /// The ray-query backend: embree, obvhs (or brute, the slow test reference).
     #[arg(long, default_value = "embree", value_parser = parse_backend)]
     pub backend: BackendKind,
     /// Seed of the random streams (the same seed gives the same image).
