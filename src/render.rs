@@ -67,7 +67,8 @@ pub struct RenderOutput {
     pub film: Film,
     /// Rays traced, by kind.
     pub rays: RayCounts,
-    /// Samples that came out NaN or infinite; they were replaced by zero and counted.
+    /// Samples that came out NaN or infinite: dropped (each pixel's mean is over its
+    /// finite samples) and counted.
     pub dropped: u64,
     /// Total wall time.
     pub elapsed: Duration,
@@ -91,18 +92,15 @@ pub fn render(
     let mut pass = 0u32;
     while settings.max_passes.is_none_or(|m| pass < m) {
         let t0 = Instant::now();
-        let (pass_rays, pass_dropped) = pass_buf
+        let pass_rays = pass_buf
             .par_chunks_mut(w)
             .enumerate()
             .map(|(y, row)| render_row(&tracer, scene, settings.seed, pass, y as u32, row))
-            .reduce(
-                || (RayCounts::default(), 0),
-                |(mut a, da), (b, db)| {
-                    a += b;
-                    (a, da + db)
-                },
-            );
-        film.add_pass(&pass_buf);
+            .reduce(RayCounts::default, |mut a, b| {
+                a += b;
+                a
+            });
+        let pass_dropped = film.add_pass(&pass_buf);
         pass += 1;
         rays += pass_rays;
         dropped += pass_dropped;
@@ -132,9 +130,8 @@ fn render_row(
     pass: u32,
     y: u32,
     row: &mut [Vec3],
-) -> (RayCounts, u64) {
+) -> RayCounts {
     let mut rays = RayCounts::default();
-    let mut dropped = 0;
     for (x, out) in row.iter_mut().enumerate() {
         let x = x as u32;
         let pixel = y as u64 * scene.width as u64 + x as u64;
@@ -143,13 +140,8 @@ fn render_row(
         let ray = scene
             .camera
             .ray(scene.width, scene.height, x, y, jitter.x, jitter.y);
-        let l = tracer.radiance(&ray, &mut sampler, &mut rays);
-        *out = if l.is_finite() {
-            l
-        } else {
-            dropped += 1;
-            Vec3::ZERO
-        };
+        // A non-finite sample is passed on as it is: the film drops and counts it.
+        *out = tracer.radiance(&ray, &mut sampler, &mut rays);
     }
-    (rays, dropped)
+    rays
 }

@@ -20,6 +20,7 @@ mod io;
 #[cfg(test)]
 mod tests;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -230,6 +231,9 @@ pub struct Film {
     /// `width * height` RGB sums, row-major, `y = 0` (bottom row) first.
     sums: Vec<[f64; 3]>,
     passes: u32,
+    /// Pixels that have had non-finite samples dropped, with how many (sparse: in a sound
+    /// render this stays empty).
+    dropped: BTreeMap<usize, u32>,
 }
 
 impl Film {
@@ -240,6 +244,7 @@ impl Film {
             height,
             sums: vec![[0.0; 3]; width * height],
             passes: 0,
+            dropped: BTreeMap::new(),
         }
     }
 
@@ -260,9 +265,12 @@ impl Film {
 
     /// Adds one complete pass: `width * height` samples, row-major, `y = 0` (bottom) first.
     ///
+    /// A non-finite sample (NaN or ±∞) is dropped: it is not added, and that pixel's mean
+    /// is taken over its remaining samples. Returns how many samples were dropped.
+    ///
     /// # Panics
     /// If `pass.len() != width * height` (a renderer bug, not a user error).
-    pub fn add_pass(&mut self, pass: &[Vec3]) {
+    pub fn add_pass(&mut self, pass: &[Vec3]) -> u64 {
         assert_eq!(
             pass.len(),
             self.sums.len(),
@@ -271,8 +279,25 @@ impl Film {
         self.sums
             .par_iter_mut()
             .zip(pass.par_iter())
-            .for_each(|(sum, &v)| add_sample(sum, v));
+            .for_each(|(sum, &v)| {
+                if v.is_finite() {
+                    add_sample(sum, v)
+                }
+            });
+        let mut dropped = 0;
+        for (i, v) in pass.iter().enumerate() {
+            if !v.is_finite() {
+                *self.dropped.entry(i).or_insert(0) += 1;
+                dropped += 1;
+            }
+        }
         self.passes += 1;
+        dropped
+    }
+
+    /// Samples dropped so far (non-finite), over all pixels.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.values().map(|&n| u64::from(n)).sum()
     }
 
     /// Runs one pass in parallel over rows (rayon, no locks) and adds it.
@@ -327,8 +352,15 @@ impl Film {
         };
         let mut data = Vec::with_capacity(self.sums.len());
         if self.width > 0 {
-            for row in self.sums.chunks_exact(self.width).rev() {
-                data.extend(row.iter().map(|s| s.map(|c| (c * scale) as f32)));
+            for (y, row) in self.sums.chunks_exact(self.width).enumerate().rev() {
+                data.extend(row.iter().enumerate().map(|(x, s)| {
+                    let scale = match self.dropped.get(&(y * self.width + x)) {
+                        None => scale,
+                        Some(&d) if d < self.passes => 1.0 / f64::from(self.passes - d),
+                        Some(_) => 0.0,
+                    };
+                    s.map(|c| (c * scale) as f32)
+                }));
             }
         }
         Image {
@@ -339,7 +371,7 @@ impl Film {
     }
 }
 
-/// Adds one sample to an f64 RGB sum. Dropping non-finite samples is the integrator's job.
+/// Adds one (finite) sample to an f64 RGB sum.
 #[inline]
 fn add_sample(sum: &mut [f64; 3], v: Vec3) {
     debug_assert!(v.is_finite(), "non-finite radiance sample {v:?}");

@@ -348,3 +348,19 @@ fn written_file_has_ordinary_permissions() {
     let mode = |p: &Path| std::fs::metadata(p).expect("metadata").permissions().mode() & 0o777;
     assert_eq!(mode(&path), mode(&plain));
 }
+
+#[test]
+fn non_finite_samples_are_dropped_not_averaged() {
+    let mut film = Film::new(2, 1);
+    assert_eq!(film.add_pass(&[Vec3::splat(1.0), Vec3::splat(3.0)]), 0);
+    assert_eq!(film.add_pass(&[Vec3::splat(f32::NAN), Vec3::splat(5.0)]), 1);
+    assert_eq!(
+        film.add_pass(&[Vec3::splat(2.0), Vec3::new(f32::INFINITY, 0.0, 0.0)]),
+        1
+    );
+    assert_eq!(film.dropped(), 2);
+    let img = film.mean();
+    // Pixel 0: (1 + 2) / 2 passes that were finite; pixel 1: (3 + 5) / 2.
+    assert_eq!(img.get(0, 0), [1.5; 3]);
+    assert_eq!(img.get(1, 0), [4.0; 3]);
+}
