@@ -14,6 +14,9 @@ use crate::scene::{Scene, Shape};
 
 /// Barycentric distance to an edge within which either answer is right.
 const EDGE_EPS: f32 = 1e-3;
+/// Hits closer to the ray's origin than this fraction of the scene's size are ties: the
+/// triangle test's conservative t-error bound is ~1e-6 of a triangle's extent.
+const ORIGIN_EPS: f32 = 1e-5;
 /// |cos(ray, normal)| below which a hit is grazing.
 const GRAZE_COS: f32 = 1e-2;
 /// Largest coordinate magnitude for which answers are compared.
@@ -121,8 +124,13 @@ fn ambiguous(scene: &Scene, ray: &Ray, hit: &Hit) -> bool {
             h.abs().min((h - len).abs()) < eps && (radial - c.radius).abs() < eps
         }
     };
+    // A ray that starts on a surface may or may not report it at t ≈ 0: Embree accepts
+    // it, the shared triangle test rejects hits within its rounding bound of the origin.
+    let (lo, hi) = scene.bounds();
+    let size = (hi - lo).max_element().max(1.0);
+    let at_origin = hit.t * ray.dir.length() <= ORIGIN_EPS * size;
     let sp = scene.surface(ray, hit);
-    edge || sp.ng.dot(ray.dir.normalize()).abs() < GRAZE_COS
+    edge || at_origin || sp.ng.dot(ray.dir.normalize()).abs() < GRAZE_COS
 }
 
 fn test_rays(scene: &Scene) -> Vec<Ray> {
