@@ -114,15 +114,7 @@ fn ambiguous(scene: &Scene, ray: &Ray, hit: &Hit) -> bool {
     let edge = match &scene.shapes[hit.geom as usize] {
         Shape::Mesh(_) => hit.u.min(hit.v).min(1.0 - hit.u - hit.v) < EDGE_EPS,
         Shape::Sphere(_) => false,
-        Shape::Cylinder(c) => {
-            let len = c.axis.length();
-            let a = c.axis / len;
-            let d = ray.at(hit.t) - c.base;
-            let h = d.dot(a);
-            let radial = (d - h * a).length();
-            let eps = EDGE_EPS * len.max(c.radius);
-            h.abs().min((h - len).abs()) < eps && (radial - c.radius).abs() < eps
-        }
+        Shape::Cylinder(c) => c.near_rim(ray.at(hit.t), EDGE_EPS),
     };
     // A ray that starts on a surface may or may not report it at t ≈ 0: Embree accepts
     // it, the shared triangle test rejects hits within its rounding bound of the origin.

@@ -103,6 +103,18 @@ impl Shape {
 }
 
 impl Cylinder {
+    /// True when `p` lies within `rel · max(length, radius)` of one of the two rims (the
+    /// circles where the side meets a cap): where rounding decides which part is hit.
+    pub fn near_rim(&self, p: Vec3, rel: f32) -> bool {
+        let len = self.axis.length();
+        let a = self.axis / len;
+        let d = p - self.base;
+        let h = d.dot(a);
+        let radial = (d - h * a).length();
+        let eps = rel * len.max(self.radius);
+        h.abs().min((h - len).abs()) < eps && (radial - self.radius).abs() < eps
+    }
+
     /// Tight bounds of the two end disks.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         let a = self.axis.normalize();

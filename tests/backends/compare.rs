@@ -95,13 +95,7 @@ pub fn ambiguity(scene: &Scene, ray: &Ray, hit: &Hit) -> Option<Why> {
         }
         Shape::Sphere(_) => (cos_normal(scene, ray, hit) < GRAZE_COS).then_some(Why::Grazing),
         Shape::Cylinder(c) => {
-            let len = c.axis.length();
-            let a = c.axis / len;
-            let d = ray.at(hit.t) - c.base;
-            let h = d.dot(a);
-            let radial = (d - h * a).length();
-            let eps = RIM_EPS * len.max(c.radius);
-            if h.abs().min((h - len).abs()) < eps && (radial - c.radius).abs() < eps {
+            if c.near_rim(ray.at(hit.t), RIM_EPS) {
                 Some(Why::Edge)
             } else if cos_normal(scene, ray, hit) < GRAZE_COS {
                 Some(Why::Grazing)
