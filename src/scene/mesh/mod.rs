@@ -140,7 +140,7 @@ pub fn place(
                 "mesh '{name}': a triangle is too large to compute its normal in single precision (expected a smaller scale)"
             ));
         }
-        if n.length_squared() > 0.0 {
+        if has_area(n) {
             triangles.push(t);
         }
     }
@@ -160,6 +160,12 @@ pub fn place(
         },
         dropped,
     ))
+}
+
+/// Whether a triangle whose edge cross product is `n` has an area shading can use: `n`
+/// is finite and its squared length does not underflow (the normal can be normalised).
+pub(crate) fn has_area(n: Vec3) -> bool {
+    n.is_finite() && n.length_squared() > 0.0
 }
 
 /// Fan-triangulates a polygon `v0 v1 … vn` as `(v0, vi, vi+1)`.

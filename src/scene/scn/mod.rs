@@ -228,7 +228,18 @@ impl SceneParser<'_> {
                 let c = Vec3::new(v[0], v[1], v[2]);
                 finite_extent("box", c, c + d)?;
                 let material = self.surface_material("box")?;
-                self.shapes.push(Shape::Mesh(box_mesh(c, c + d, material)));
+                let mesh = box_mesh(c, c + d, material);
+                let flat = mesh.triangles.iter().any(|t| {
+                    let [a, b, c] = t.map(|k| mesh.positions[k as usize]);
+                    !mesh::has_area((b - a).cross(c - a))
+                });
+                if flat {
+                    return Err(format!(
+                        "box size ({}) vanishes at this position in single precision: a face has no area (expected a larger size or coordinates nearer the origin)",
+                        args[3..6].join(" ")
+                    ));
+                }
+                self.shapes.push(Shape::Mesh(mesh));
                 Ok(())
             }
             "cylinder" => {
