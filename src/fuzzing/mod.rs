@@ -19,9 +19,11 @@
 #![forbid(unsafe_code)]
 
 mod check;
+mod paths;
 mod rays;
 mod write;
 
+use crate::accel::{self, BackendKind};
 use crate::scene::mesh::{Placement, parse_mesh, place};
 use crate::scene::{MemoryMeshes, Scene, parse_scene};
 use std::path::Path;
@@ -123,15 +125,27 @@ pub fn ply(data: &[u8]) {
     mesh_file("fuzz.ply", data);
 }
 
-/// Scene building: a parsed bundle is built into the Embree and obvhs backends, and a
-/// few rays through it get the same hit/miss answers from both wherever the answer is
-/// not a tie (an edge or a grazing hit).
+/// Scene building and rendering: a parsed bundle is built into the Embree and obvhs
+/// backends; a few rays through it get the same hit/miss answers from both wherever the
+/// answer is not a tie (an edge or a grazing hit), and a few paths of every strategy on
+/// both give radiance that is not negative (and finite in a tame scene).
 pub fn scene_build(data: &[u8]) {
     let Some(scene) = parse_bundle(data) else {
         return;
     };
     check_scene(&scene);
-    rays::check_backends(&scene);
+    let build = |kind| {
+        accel::build(kind, &scene)
+            .unwrap_or_else(|e| panic!("{kind:?} build failed on a parsed scene: {e}"))
+    };
+    let (embree, obvhs) = (build(BackendKind::Embree), build(BackendKind::Obvhs));
+    let comparable = rays::comparable(&scene);
+    rays::check_backends(&scene, &*embree, &*obvhs, comparable);
+    paths::check_paths(
+        &scene,
+        &[("embree", &*embree), ("obvhs", &*obvhs)],
+        comparable,
+    );
 }
 
 /// A mesh file through the loader and placement: whatever comes out is in range and

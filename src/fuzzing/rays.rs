@@ -8,7 +8,7 @@
 //! primitives so small or so far that single precision cannot resolve them, only have to
 //! build and answer without crashing.
 
-use crate::accel::{self, BackendKind, Hit};
+use crate::accel::{Accel, Hit};
 use crate::math::{Ray, Vec3};
 use crate::scene::{Scene, Shape};
 
@@ -25,17 +25,9 @@ const MAX_COORD: f32 = 1e4;
 /// compared: below it, the two backends' different triangle arithmetic may disagree.
 const MIN_REL_EXTENT: f32 = 1e-3;
 
-/// Builds both backends and compares them on a few rays (see the module doc).
-pub fn check_backends(scene: &Scene) {
-    let embree = match accel::build(BackendKind::Embree, scene) {
-        Ok(a) => a,
-        Err(e) => panic!("Embree build failed on a parsed scene: {e}"),
-    };
-    let obvhs = match accel::build(BackendKind::Obvhs, scene) {
-        Ok(a) => a,
-        Err(e) => panic!("obvhs build failed on a parsed scene: {e}"),
-    };
-    let compare = comparable(scene);
+/// Compares the two built backends on a few rays (see the module doc); `compare` is
+/// [`comparable`]`(scene)`: without it the answers only have to be well formed.
+pub fn check_backends(scene: &Scene, embree: &dyn Accel, obvhs: &dyn Accel, compare: bool) {
     for ray in test_rays(scene) {
         let he = embree.intersect(&ray);
         let ho = obvhs.intersect(&ray);
@@ -87,7 +79,7 @@ fn check_hit(scene: &Scene, ray: &Ray, h: &Hit) {
 }
 
 /// Is the scene one whose answers single precision determines?
-fn comparable(scene: &Scene) -> bool {
+pub fn comparable(scene: &Scene) -> bool {
     let (lo, hi) = scene.bounds();
     let eye = scene.camera.eye;
     let far = lo.abs().max(hi.abs()).max(eye.abs()).max_element();
