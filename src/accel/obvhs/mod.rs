@@ -16,11 +16,14 @@
 //!   but the slab order is that of a positive direction), so zeros are made positive;
 //! * reciprocal directions are clamped to `±1/f32::EPSILON`, and the slab test rounds:
 //!   a ray lying exactly in a box's boundary plane can be culled. Primitive boxes are
-//!   therefore padded by [`BOX_PAD`] of the scene's scale before building.
+//!   therefore padded before building (see [`boxes::pad_boxes`], which also breaks the cost
+//!   ties that make obvhs's builder quadratic on identical boxes).
 //!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
 #![forbid(unsafe_code)]
+
+mod boxes;
 
 use super::shapes::{self, TriangleRay};
 use super::{Accel, AccelError, Hit};
@@ -40,9 +43,6 @@ const NODE_T_MIN: f32 = 1.0e-4;
 /// Relative slack added to the traversal ray's `tmax` so rounding in the conversion
 /// never culls a box that holds a hit the exact test would accept.
 const TMAX_SLACK: f32 = 1.0 / (1 << 18) as f32;
-
-/// Primitive boxes grow by this fraction of the scene's largest coordinate.
-const BOX_PAD: f32 = 1.0 / (1 << 16) as f32;
 
 /// The build preset.
 ///
@@ -191,19 +191,7 @@ impl ObvhsAccel {
                 ids,
             });
         }
-        // Inflate every box so traversal stays conservative for rays lying exactly in a
-        // box's boundary plane (an axis-aligned face, a flat grid, a tangent plane): the
-        // slab test's rounding is ~2^-24 of the distance from the origin, far below this
-        // pad, and with the clamped reciprocal a ray inside the pad still stays inside
-        // its slab for t ≥ pad·2^23 ≈ 128× the scene's scale.
-        let scale = aabbs.iter().fold(0.0f32, |m, b| {
-            m.max(b.min.abs().max_element())
-                .max(b.max.abs().max_element())
-        });
-        let pad = Vec3A::splat(scale * BOX_PAD);
-        for b in &mut aabbs {
-            *b = Aabb::new(b.min - pad, b.max + pad);
-        }
+        boxes::pad_boxes(&mut aabbs, scene.camera.eye);
         // The tree builder needs finite box extents (it panics on infinite areas).
         let (lo, hi) = aabbs
             .iter()
@@ -308,61 +296,4 @@ impl Accel for ObvhsAccel {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::accel::testscene;
-
-    #[test]
-    fn hits_geometry_closer_than_the_node_clamp() {
-        // A wall 1e-5 in front of the origin: obvhs's node test alone would cull it.
-        let wall = testscene::quad(
-            Vec3::new(1e-5, -1.0, -1.0),
-            Vec3::new(0.0, 2.0, 0.0),
-            Vec3::new(0.0, 0.0, 2.0),
-        );
-        let scene = testscene::scene_with(vec![Shape::Mesh(wall)]);
-        let accel = ObvhsAccel::build(&scene).unwrap();
-        let hit = accel.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
-        assert!((hit.t - 1e-5).abs() < 1e-9, "{hit:?}");
-        // Non-unit direction: t in units of dir.
-        let hit = accel
-            .intersect(&Ray::new(Vec3::ZERO, Vec3::new(1e3, 0.0, 0.0)))
-            .unwrap();
-        assert!((hit.t - 1e-8).abs() < 1e-12, "{hit:?}");
-        assert!(accel.occluded(&Ray::new(Vec3::ZERO, Vec3::X)));
-        assert!(!accel.occluded(&Ray::segment(Vec3::ZERO, Vec3::X, 0.0, 0.5e-5)));
-    }
-
-    #[test]
-    fn reports_ids_and_cylinder_parts() {
-        let scene = testscene::scene();
-        let accel = ObvhsAccel::build(&scene).unwrap();
-        assert_eq!(
-            accel.primitive_count(),
-            scene.triangle_count() + scene.shapes.len()
-                - scene
-                    .shapes
-                    .iter()
-                    .filter(|s| matches!(s, Shape::Mesh(_)))
-                    .count()
-        );
-        for (g, shape) in scene.shapes.iter().enumerate() {
-            if let Shape::Cylinder(c) = shape {
-                // Straight down the axis onto the top cap.
-                let top = c.base + c.axis;
-                let ray = Ray::new(top + c.axis, -c.axis);
-                let hit = accel.intersect(&ray).unwrap();
-                assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
-                assert!((hit.t - 1.0).abs() < 1e-5);
-                // The same with +0.0 and −0.0 in every zero component.
-                for sign in [1.0f32, -1.0] {
-                    let d =
-                        Vec3::select(c.axis.cmpeq(Vec3::ZERO), Vec3::splat(0.0 * sign), -c.axis);
-                    let hit = accel.intersect(&Ray::new(top + c.axis, d)).unwrap();
-                    assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
-                    assert!(accel.occluded(&Ray::new(top + c.axis, d)));
-                }
-            }
-        }
-    }
-}
+mod tests;

@@ -1,0 +1,76 @@
+//! Unit tests of the obvhs backend.
+
+use super::*;
+use crate::accel::testscene;
+
+#[test]
+fn hits_geometry_closer_than_the_node_clamp() {
+    // A wall 1e-5 in front of the origin: obvhs's node test alone would cull it.
+    let wall = testscene::quad(
+        Vec3::new(1e-5, -1.0, -1.0),
+        Vec3::new(0.0, 2.0, 0.0),
+        Vec3::new(0.0, 0.0, 2.0),
+    );
+    let scene = testscene::scene_with(vec![Shape::Mesh(wall)]);
+    let accel = ObvhsAccel::build(&scene).unwrap();
+    let hit = accel.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
+    assert!((hit.t - 1e-5).abs() < 1e-9, "{hit:?}");
+    // Non-unit direction: t in units of dir.
+    let hit = accel
+        .intersect(&Ray::new(Vec3::ZERO, Vec3::new(1e3, 0.0, 0.0)))
+        .unwrap();
+    assert!((hit.t - 1e-8).abs() < 1e-12, "{hit:?}");
+    assert!(accel.occluded(&Ray::new(Vec3::ZERO, Vec3::X)));
+    assert!(!accel.occluded(&Ray::segment(Vec3::ZERO, Vec3::X, 0.0, 0.5e-5)));
+}
+
+#[test]
+fn reports_ids_and_cylinder_parts() {
+    let scene = testscene::scene();
+    let accel = ObvhsAccel::build(&scene).unwrap();
+    assert_eq!(
+        accel.primitive_count(),
+        scene.triangle_count() + scene.shapes.len()
+            - scene
+                .shapes
+                .iter()
+                .filter(|s| matches!(s, Shape::Mesh(_)))
+                .count()
+    );
+    for (g, shape) in scene.shapes.iter().enumerate() {
+        if let Shape::Cylinder(c) = shape {
+            // Straight down the axis onto the top cap.
+            let top = c.base + c.axis;
+            let ray = Ray::new(top + c.axis, -c.axis);
+            let hit = accel.intersect(&ray).unwrap();
+            assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
+            assert!((hit.t - 1.0).abs() < 1e-5);
+            // The same with +0.0 and −0.0 in every zero component.
+            for sign in [1.0f32, -1.0] {
+                let d = Vec3::select(c.axis.cmpeq(Vec3::ZERO), Vec3::splat(0.0 * sign), -c.axis);
+                let hit = accel.intersect(&Ray::new(top + c.axis, d)).unwrap();
+                assert_eq!((hit.geom, hit.prim), (g as u32, 2), "{hit:?}");
+                assert!(accel.occluded(&Ray::new(top + c.axis, d)));
+            }
+        }
+    }
+}
+
+#[test]
+fn duplicated_triangles_build_and_agree_with_brute_force() {
+    // 100,000 copies of one triangle: obvhs's builder went quadratic on the identical
+    // boxes and overflowed the stack before the boxes were made distinct.
+    let mut mesh = testscene::quad(Vec3::ZERO, Vec3::X, Vec3::Y);
+    mesh.triangles.truncate(1);
+    let tri = mesh.triangles[0];
+    mesh.triangles = vec![tri; 100_000];
+    let scene = testscene::scene_with(vec![Shape::Mesh(mesh)]);
+    let accel = ObvhsAccel::build(&scene).unwrap();
+    let brute = crate::accel::brute::BruteAccel::build(&scene).unwrap();
+    for i in 0..40 {
+        let ray = Ray::new(Vec3::new(0.013 + 0.031 * i as f32, 0.37, 2.0), -Vec3::Z);
+        let (a, b) = (accel.intersect(&ray), brute.intersect(&ray));
+        assert_eq!(a.map(|h| h.t), b.map(|h| h.t), "ray {i}");
+        assert_eq!(accel.occluded(&ray), b.is_some(), "ray {i}");
+    }
+}
