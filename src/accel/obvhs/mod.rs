@@ -203,7 +203,7 @@ impl ObvhsAccel {
                 "the scene spans more than single precision can represent".into(),
             ));
         }
-        let bvh = build_cwbvh(&aabbs, params, &mut Duration::default());
+        let bvh = build_tree(&aabbs, params)?;
         drop(aabbs);
         let ids: Vec<(u32, u32)> = bvh
             .primitive_indices
@@ -228,6 +228,41 @@ impl ObvhsAccel {
     pub fn primitive_count(&self) -> usize {
         self.prims.len()
     }
+}
+
+/// Stack bytes reserved per primitive for [`build_tree`] (obvhs's recursion uses ~93 per
+/// tree level).
+const STACK_PER_PRIM: usize = 256;
+
+/// Runs obvhs's builder on a thread whose stack can hold a tree as deep as there are
+/// primitives.
+///
+/// The builder and its BVH2 → CWBVH conversion recurse once per tree level, and PLOC
+/// makes a chain of nested boxes (concentric spheres, say) one level per box: a 2 MB
+/// stack (a test thread's) overflowed between 20,000 and 25,000 concentric spheres, so
+/// the main thread's 8 MB holds ~90,000. The stack is only reserved address space; pages
+/// are touched as deep as the tree is.
+/// Such chains also cost PLOC quadratic time (10,000 concentric spheres: 0.7 s against
+/// Embree's 15 ms); that is left to the builder.
+fn build_tree(aabbs: &[Aabb], params: BvhBuildParams) -> Result<CwBvh, AccelError> {
+    let stack = (8 << 20) + aabbs.len().saturating_mul(STACK_PER_PRIM);
+    std::thread::scope(|s| {
+        let worker = std::thread::Builder::new()
+            .name("obvhs-build".into())
+            .stack_size(stack)
+            .spawn_scoped(s, || build_cwbvh(aabbs, params, &mut Duration::default()))
+            .map_err(|e| {
+                AccelError::Unsupported(format!(
+                    "cannot start the build thread with a {} MB stack: {e}",
+                    stack >> 20
+                ))
+            })?;
+        // A panic in the builder is a bug in it: pass it on unchanged.
+        match worker.join() {
+            Ok(bvh) => Ok(bvh),
+            Err(panic) => std::panic::resume_unwind(panic),
+        }
+    })
 }
 
 impl Accel for ObvhsAccel {

@@ -74,3 +74,36 @@ fn duplicated_triangles_build_and_agree_with_brute_force() {
         assert_eq!(accel.occluded(&ray), b.is_some(), "ray {i}");
     }
 }
+
+#[test]
+fn a_chain_of_nested_boxes_does_not_overflow_the_stack() {
+    // PLOC makes nested spheres a chain, one tree level per sphere (radii 0.3 % apart:
+    // wider than the tie-breaking growth of the boxes), and obvhs recurses once per
+    // level, ~93 bytes a level. On this 256 KB stack the build overflowed before it
+    // moved to a thread of its own.
+    const N: usize = 5_000;
+    let run = || {
+        let shapes = (0..N)
+            .map(|i| {
+                Shape::Sphere(Sphere {
+                    center: Vec3::ZERO,
+                    radius: 1.003f32.powi(i as i32),
+                    material: 0,
+                })
+            })
+            .collect();
+        let scene = testscene::scene_with(shapes);
+        let accel = ObvhsAccel::build(&scene).unwrap();
+        let far = Vec3::new(0.0, 0.0, 1e8);
+        let hit = accel.intersect(&Ray::new(far, -Vec3::Z)).unwrap();
+        assert_eq!(hit.geom as usize, N - 1, "{hit:?}");
+        let inside = accel.intersect(&Ray::new(Vec3::ZERO, Vec3::X)).unwrap();
+        assert_eq!(inside.geom, 0, "{inside:?}");
+    };
+    std::thread::Builder::new()
+        .stack_size(256 << 10)
+        .spawn(run)
+        .unwrap()
+        .join()
+        .unwrap();
+}
