@@ -34,7 +34,9 @@ pub const TIE_BREAK: f32 = 1.0 / (1 << 10) as f32;
 /// fraction below [`TIE_BREAK`] of its size, which makes the pair costs distinct.
 pub fn pad_boxes(aabbs: &mut [Aabb], eye: Vec3) {
     let magnitude = |b: &Aabb| b.min.abs().max(b.max.abs()).max_element();
-    let mut m: Vec<f32> = aabbs.iter().map(magnitude).collect();
+    // The median of at most 65,536 evenly spaced boxes: no n-sized buffer beside the boxes.
+    let stride = aabbs.len().div_ceil(1 << 16);
+    let mut m: Vec<f32> = aabbs.iter().step_by(stride).map(magnitude).collect();
     let mid = m.len() / 2;
     let median = *m.select_nth_unstable_by(mid, f32::total_cmp).1;
     drop(m);
