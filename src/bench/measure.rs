@@ -5,10 +5,14 @@
 //! the code itself costs. Backends are measured alternately within each repetition so a
 //! burst of outside load hits both alike.
 //!
-//! Single-thread measurements also read the thread's on-CPU time (the first field of
-//! `/proc/thread-self/schedstat`, in nanoseconds): when other processes compete for the
-//! cores, wall time includes the time the thread waited for a core, on-CPU time does
-//! not. On an idle machine the two agree.
+//! Single-thread measurements also read the thread's on-CPU time
+//! (`CLOCK_THREAD_CPUTIME_ID`, through the `cpu-time` crate): when other processes
+//! compete for the cores, wall time includes the time the thread waited for a core,
+//! on-CPU time does not. On an idle machine the two agree. (`/proc/thread-self/schedstat`,
+//! used before, is only brought up to date at scheduler ticks — 4 ms here — which
+//! quantised the ~8–16 ms occlusion replays to 11.2 / 7.5 / 5.6 Mray/s.) The per-thread
+//! totals of a parallel render still come from `/proc/self/task/*/schedstat`, with the
+//! same 4 ms granularity per thread, over renders that last hundreds of milliseconds.
 
 use super::record::RecordedRays;
 use crate::accel::Accel;
@@ -63,9 +67,9 @@ impl Times {
 
 /// The calling thread's on-CPU time so far, if the kernel reports it.
 pub fn thread_cpu() -> Option<Duration> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: u64 = s.split_whitespace().next()?.parse().ok()?;
-    Some(Duration::from_nanos(ns))
+    cpu_time::ThreadTime::try_now()
+        .ok()
+        .map(|t| t.as_duration())
 }
 
 /// On-CPU nanoseconds of every live thread of this process, by thread id.
