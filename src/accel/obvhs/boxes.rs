@@ -19,9 +19,11 @@ pub const TIE_BREAK: f32 = 1.0 / (1 << 10) as f32;
 /// a distance `δ` inside a box's face leaves that box's slab at `t = δ·2^23`, however
 /// far the box really reaches (an axis-aligned camera's centre row, a ray along a wall).
 /// A pad `p` keeps the slab valid to `t ≥ p·2^23`. Box `i` gets
-/// `p = BOX_PAD · max(mᵢ + |eye|, m_median)` (`m` = largest coordinate magnitude, `|eye|`
+/// `p = BOX_PAD · max(mᵢ, |eye|, m_median)` (`m` = largest coordinate magnitude, `|eye|`
 /// = the camera's): `p·2^23 = 128 × that`, beyond the length of any camera ray to the box
-/// and of any ray from within 128 × the median magnitude of the origin. Padding every
+/// (at most √3·(mᵢ + |eye|)) and of any ray from within 128 × the median magnitude of the
+/// origin. (`mᵢ + |eye|` instead of the max cost obvhs 4–5 % of its ray rate on the test
+/// scene.) Padding every
 /// box by the scene's *largest* magnitude instead made one far-away primitive (a sphere
 /// at 4e15) pad every small box near the origin into the same huge box: the tree
 /// degenerated and its build took seconds for 1000 boxes and overflowed the stack for
@@ -30,8 +32,11 @@ pub const TIE_BREAK: f32 = 1.0 / (1 << 10) as f32;
 /// **Identical boxes.** obvhs's PLOC merges mutual nearest neighbours and breaks cost
 /// ties towards the right, so a run of identical boxes (a mesh with duplicated
 /// triangles) merges one pair per sweep: quadratic time and a chain as deep as the run
-/// (100,000 duplicates overflowed the stack). Each box also grows by a pseudo-random
-/// fraction below [`TIE_BREAK`] of its size, which makes the pair costs distinct.
+/// (100,000 duplicates overflowed the stack). Each box also grows along its longest axis
+/// by a pseudo-random fraction below [`TIE_BREAK`] of that length, which makes the pair
+/// costs distinct. Only along the longest axis: growing every axis thickened large flat
+/// boxes (a floor) by ~1/1000 of their width and cost obvhs 4–5 % of its ray rate on the
+/// test scene.
 pub fn pad_boxes(aabbs: &mut [Aabb], eye: Vec3) {
     let magnitude = |b: &Aabb| b.min.abs().max(b.max.abs()).max_element();
     // The median of at most 65,536 evenly spaced boxes: no n-sized buffer beside the boxes.
@@ -42,10 +47,13 @@ pub fn pad_boxes(aabbs: &mut [Aabb], eye: Vec3) {
     drop(m);
     let eye = eye.abs().max_element();
     for (i, b) in aabbs.iter_mut().enumerate() {
-        let reach = (magnitude(b) + eye).max(median);
-        let size = (b.max - b.min).max_element();
-        let pad = BOX_PAD * reach + TIE_BREAK * size * unit_hash(i as u32);
-        let pad = Vec3A::splat(pad);
+        let reach = magnitude(b).max(eye).max(median);
+        let extent = b.max - b.min;
+        let longest = extent.max_element();
+        let along = Vec3A::select(extent.cmpeq(Vec3A::splat(longest)), Vec3A::ONE, Vec3A::ZERO);
+        // With ties (a cube), every longest axis grows: still distinct, still conservative.
+        let grow = TIE_BREAK * longest * unit_hash(i as u32) * along;
+        let pad = Vec3A::splat(BOX_PAD * reach) + grow;
         *b = Aabb::new(b.min - pad, b.max + pad);
     }
 }
