@@ -7,9 +7,9 @@ use obvhs::aabb::Aabb;
 /// Primitive boxes grow by this fraction of their reach (see [`pad_boxes`]).
 pub const BOX_PAD: f32 = 1.0 / (1 << 16) as f32;
 
-/// Boxes also grow by up to this fraction of their size, by a hash of their index: it
-/// breaks the exact ties that identical boxes give obvhs's PLOC builder (see
-/// [`pad_boxes`]).
+/// Boxes also grow along their longest side by up to this fraction of it, by a hash of
+/// their index: it breaks the exact ties that identical boxes give obvhs's PLOC builder
+/// (see [`pad_boxes`]).
 pub const TIE_BREAK: f32 = 1.0 / (1 << 10) as f32;
 
 /// Grows the primitive boxes before the build, for two reasons.
@@ -22,12 +22,10 @@ pub const TIE_BREAK: f32 = 1.0 / (1 << 10) as f32;
 /// `p = BOX_PAD · max(mᵢ, |eye|, m_median)` (`m` = largest coordinate magnitude, `|eye|`
 /// = the camera's): `p·2^23 = 128 × that`, beyond the length of any camera ray to the box
 /// (at most √3·(mᵢ + |eye|)) and of any ray from within 128 × the median magnitude of the
-/// origin. (`mᵢ + |eye|` instead of the max cost obvhs 4–5 % of its ray rate on the test
-/// scene.) Padding every
-/// box by the scene's *largest* magnitude instead made one far-away primitive (a sphere
-/// at 4e15) pad every small box near the origin into the same huge box: the tree
-/// degenerated and its build took seconds for 1000 boxes and overflowed the stack for
-/// 4000 (a `scene_build` fuzz finding).
+/// origin. Padding every box by the scene's *largest* magnitude instead made one
+/// far-away primitive (a sphere at 4e15) pad every small box near the origin into the
+/// same huge box: the tree degenerated and its build took seconds for 1000 boxes and
+/// overflowed the stack for 4000 (a `scene_build` fuzz finding).
 ///
 /// **Identical boxes.** obvhs's PLOC merges mutual nearest neighbours and breaks cost
 /// ties towards the right, so a run of identical boxes (a mesh with duplicated
