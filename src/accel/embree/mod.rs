@@ -9,7 +9,7 @@
 //!   `[tmin, tmax)`. Closest-hit queries drop a result with `t == tmax` (it is the
 //!   closest, so nothing in `[tmin, tmax)` was hit); occlusion queries trace with
 //!   `tfar = next_down(tmax)`, which is exactly `[tmin, tmax)` in floats.
-//! * Version differences (Embree 3 vs 4) are confined to [`compat`].
+//! * Version differences (Embree 3 vs 4) are confined to `compat.rs`.
 
 #![deny(unsafe_op_in_unsafe_fn)]
 

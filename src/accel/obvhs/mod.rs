@@ -10,13 +10,13 @@
 //! * the node test clamps the entry distance to a fixed `1e-4` (in units of the
 //!   traversal direction), which would cull boxes that end closer than that to the origin
 //!   (a wall right next to a floor point in a corner). The traversal ray therefore uses a
-//!   unit direction and starts [`NODE_T_MIN`] (plus a few ULPs of the origin) *behind*
+//!   unit direction and starts `NODE_T_MIN` (plus a few ULPs of the origin) *behind*
 //!   the real origin, so the clamp lands at or before `t = 0` of the real ray;
 //! * a `-0.0` direction component makes its slab test fail (the reciprocal is negative
 //!   but the slab order is that of a positive direction), so zeros are made positive;
 //! * reciprocal directions are clamped to `±1/f32::EPSILON`, and the slab test rounds:
 //!   a ray lying exactly in a box's boundary plane can be culled. Primitive boxes are
-//!   therefore padded before building (see [`boxes::pad_boxes`], which also breaks the cost
+//!   therefore padded before building (see `boxes::pad_boxes`, which also breaks the cost
 //!   ties that make obvhs's builder quadratic on identical boxes).
 //!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
