@@ -241,11 +241,13 @@ const STACK_PER_PRIM: usize = 256;
 /// makes a chain of nested boxes (concentric spheres, say) one level per box: a 2 MB
 /// stack (a test thread's) overflowed between 20,000 and 25,000 concentric spheres, so
 /// the main thread's 8 MB holds ~90,000. The stack is only reserved address space; pages
-/// are touched as deep as the tree is.
-/// Such chains also cost PLOC quadratic time (10,000 concentric spheres: 0.7 s against
-/// Embree's 15 ms); that is left to the builder.
+/// are touched as deep as the tree is. The reservation stops growing at 2^20 primitives
+/// (264 MB): a 4M-triangle scene does not reserve a gigabyte for a tree that is ~30
+/// levels deep, and a chain of more than ~2.8 million nested boxes would take PLOC days.
+/// Such chains cost PLOC quadratic time (10,000 concentric spheres: 0.45–0.66 s against
+/// Embree's 5–19 ms); that is left to the builder.
 fn build_tree(aabbs: &[Aabb], params: BvhBuildParams) -> Result<CwBvh, AccelError> {
-    let stack = (8 << 20) + aabbs.len().saturating_mul(STACK_PER_PRIM);
+    let stack = (8 << 20) + aabbs.len().min(1 << 20) * STACK_PER_PRIM;
     std::thread::scope(|s| {
         let worker = std::thread::Builder::new()
             .name("obvhs-build".into())
