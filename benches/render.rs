@@ -24,11 +24,7 @@ fn passes(c: &mut Criterion) {
         group.warm_up_time(Duration::from_millis(300));
         group.measurement_time(Duration::from_secs(2));
         for strategy in Strategy::ALL {
-            let settings = RenderSettings {
-                strategy,
-                max_passes: Some(1),
-                seed: 0,
-            };
+            let settings = RenderSettings::new(strategy, Some(1), 0);
             let mut seed = 0u64;
             group.bench_function(strategy.name(), |b| {
                 b.iter(|| {

@@ -8,7 +8,7 @@
 #![forbid(unsafe_code)]
 
 use crate::math::{Frame, Vec2, Vec3};
-use crate::sampler::Sampler;
+use crate::sampler::{IndependentSampler, Sampler};
 use std::f64::consts::PI;
 
 const THETA_BINS: usize = 20;
@@ -27,7 +27,7 @@ pub fn assert_direction_density(
 ) {
     let frame = Frame::from_z(axis);
     let mut observed = vec![0f64; THETA_BINS * PHI_BINS];
-    let mut s = Sampler::new(0x5eed, 0, 0);
+    let mut s = IndependentSampler::new(0x5eed, 0, 0);
     for _ in 0..SAMPLES {
         let w = frame.to_local(sample(s.next_2d()));
         let theta = (w.z.clamp(-1.0, 1.0) as f64).acos();
@@ -94,12 +94,43 @@ pub fn assert_direction_density(
         dof += 1;
     }
     let dof = (dof - 1) as f64;
-    // Wilson–Hilferty: χ²_q ≈ k (1 − 2/(9k) + z √(2/(9k)))³; z(1 − 1e-4) = 3.719.
-    let z = 3.719;
-    let limit = dof * (1.0 - 2.0 / (9.0 * dof) + z * (2.0 / (9.0 * dof)).sqrt()).powi(3);
+    let limit = limit(dof);
     assert!(
         chi2 < limit,
         "{what}: χ² = {chi2:.1} over {dof} dof exceeds {limit:.1} (p < 1e-4)"
+    );
+}
+
+/// The χ² value that `dof` degrees of freedom exceed with probability 1e-4
+/// (Wilson–Hilferty: χ²_q ≈ k (1 − 2/(9k) + z √(2/(9k)))³ with z(1 − 1e-4) = 3.719).
+pub fn limit(dof: f64) -> f64 {
+    let z = 3.719;
+    dof * (1.0 - 2.0 / (9.0 * dof) + z * (2.0 / (9.0 * dof)).sqrt()).powi(3)
+}
+
+/// Asserts that `points` are uniform on `[0, 1)²`: χ² over a `bins × bins` grid at
+/// significance 1e-4 (needs at least 5 points per bin).
+pub fn assert_uniform_2d(points: impl Iterator<Item = (f32, f32)>, bins: usize, what: &str) {
+    let mut observed = vec![0f64; bins * bins];
+    let mut n = 0usize;
+    for (x, y) in points {
+        assert!(
+            (0.0..1.0).contains(&x) && (0.0..1.0).contains(&y),
+            "{what}: ({x}, {y}) outside [0, 1)²"
+        );
+        let i = ((x * bins as f32) as usize).min(bins - 1);
+        let j = ((y * bins as f32) as usize).min(bins - 1);
+        observed[i * bins + j] += 1.0;
+        n += 1;
+    }
+    let e = n as f64 / (bins * bins) as f64;
+    assert!(e >= 5.0, "{what}: {e} expected per bin is too few");
+    let chi2: f64 = observed.iter().map(|o| (o - e).powi(2) / e).sum();
+    let dof = (bins * bins - 1) as f64;
+    assert!(
+        chi2 < limit(dof),
+        "{what}: χ² = {chi2:.1} over {dof} dof exceeds {:.1} (p < 1e-4)",
+        limit(dof)
     );
 }
 
@@ -123,6 +154,20 @@ mod tests {
             Vec3::Z,
             PI / 2.0,
             "wrong density",
+        );
+    }
+
+    #[test]
+    #[should_panic(expected = "χ²")]
+    fn detects_correlated_coordinates() {
+        let mut s = crate::sampler::IndependentSampler::new(1, 0, 0);
+        assert_uniform_2d(
+            (0..10_000).map(|_| {
+                let x = crate::sampler::Sampler::next_1d(&mut s);
+                (x, (x + 0.01).fract())
+            }),
+            16,
+            "correlated",
         );
     }
 }

@@ -4,8 +4,9 @@
 
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film};
-use crate::integrator::{RayCounts, Strategy};
+use crate::integrator::{RayCounts, Roulette, Strategy};
 use crate::render::{self, Control, PassReport, RenderSettings};
+use crate::sampler::SamplerKind;
 use crate::scene::{self, LoadedScene};
 use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
@@ -86,9 +87,17 @@ pub struct RenderArgs {
     /// Also write the image after these pass counts, as NAME-N.EXT beside each output.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
     pub checkpoints: Vec<u32>,
-    /// How paths find light: implicit, explicit (next-event estimation) or mis.
-    #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
+    /// How paths find light: mis (multiple importance sampling), explicit (the chapter's
+    /// next-event estimation, 0.5/0.5) or implicit (BRDF sampling only).
+    #[arg(long, default_value = "mis", value_parser = parse_strategy)]
     pub integrator: Strategy,
+    /// The sample generator: sobol (Owen-scrambled Sobol points) or independent.
+    #[arg(long, default_value = "sobol", value_parser = parse_sampler)]
+    pub sampler: SamplerKind,
+    /// Russian roulette: throughput (pbrt's rule) or chapter (0.8 at every bounce).
+    /// Default: throughput for mis, chapter for implicit and explicit.
+    #[arg(long = "rr", value_name = "ROULETTE", value_parser = parse_roulette)]
+    pub roulette: Option<Roulette>,
     /// The ray-query backend: embree, obvhs (or brute, the slow test reference).
     #[arg(long, default_value = "embree", value_parser = parse_backend)]
     pub backend: BackendKind,
@@ -139,6 +148,22 @@ fn parse_backend(s: &str) -> Result<BackendKind, String> {
     s.parse()
 }
 
+fn parse_sampler(s: &str) -> Result<SamplerKind, String> {
+    s.parse()
+}
+
+fn parse_roulette(s: &str) -> Result<Roulette, String> {
+    s.parse()
+}
+
+impl RenderArgs {
+    /// The roulette the render uses: `--rr`, or the strategy's default.
+    pub fn roulette(&self) -> Roulette {
+        self.roulette
+            .unwrap_or_else(|| Roulette::default_for(self.integrator))
+    }
+}
+
 impl Default for RenderArgs {
     fn default() -> Self {
         RenderArgs {
@@ -147,7 +172,9 @@ impl Default for RenderArgs {
             spp: None,
             time: None,
             checkpoints: Vec::new(),
-            integrator: Strategy::Explicit,
+            integrator: Strategy::Mis,
+            sampler: SamplerKind::Sobol,
+            roulette: None,
             backend: BackendKind::Embree,
             seed: 0,
             threads: None,
@@ -310,6 +337,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     let mut checkpoint_error: Option<anyhow::Error> = None;
     let settings = RenderSettings {
         strategy: args.integrator,
+        sampler: args.sampler,
+        roulette: args.roulette(),
         max_passes,
         seed: args.seed,
     };
@@ -373,8 +402,10 @@ fn print_summary(
     let secs = elapsed.as_secs_f64();
     let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
     eprintln!(
-        "{} · {} · {} threads: {passes} passes in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {dropped} dropped samples → {}",
+        "{} ({} sampler, {} roulette) · {} · {} threads: {passes} passes in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {dropped} dropped samples → {}",
         args.integrator,
+        args.sampler,
+        args.roulette(),
         args.backend,
         threads,
         build_time.as_secs_f64(),

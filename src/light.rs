@@ -108,6 +108,7 @@ pub fn uniform_sphere(u: Vec2) -> Vec3 {
 mod tests {
     use super::*;
     use crate::chi2;
+    use crate::sampler::Sampler;
 
     fn light() -> SphereLight {
         SphereLight {
@@ -151,7 +152,7 @@ mod tests {
     fn cone_samples_land_on_the_visible_cap() {
         let l = light();
         let p = Vec3::new(0.0, 0.0, -1.0);
-        let mut s = crate::sampler::Sampler::new(1, 2, 3);
+        let mut s = crate::sampler::IndependentSampler::new(1, 2, 3);
         for _ in 0..10_000 {
             let (wi, ls) = l.sample_solid_angle(p, s.next_2d()).unwrap();
             assert!(((ls.p - l.center).length() - l.radius).abs() < 1e-4);

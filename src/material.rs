@@ -116,6 +116,7 @@ pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
 mod tests {
     use super::*;
     use crate::chi2;
+    use crate::sampler::Sampler;
 
     #[test]
     fn cosine_sampling_matches_its_pdf_chi2() {
@@ -137,7 +138,7 @@ mod tests {
         let brdf = Lambertian {
             kd: Vec3::splat(0.7),
         };
-        let mut s = crate::sampler::Sampler::new(3, 0, 0);
+        let mut s = crate::sampler::IndependentSampler::new(3, 0, 0);
         for _ in 0..1000 {
             let wi = brdf.sample(n, n, s.next_2d());
             let pdf = brdf.pdf(n, n, wi);

@@ -2,7 +2,7 @@
 //! count), pixels of a pass are spread over rayon's threads by rows, with no locks on the
 //! hot path.
 //!
-//! Every pixel sample draws from its own [`Sampler`] stream keyed by (seed, pixel, pass)
+//! Every pixel sample draws from its own [`Sampler`] keyed by (seed, pixel, pass)
 //! and a pass is added to the f64 film in a fixed order, so the image is bit-identical for
 //! any thread count. What to do after a pass — write a checkpoint, stop on a time budget
 //! or Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
@@ -10,9 +10,9 @@
 
 use crate::accel::Accel;
 use crate::film::Film;
-use crate::integrator::{PathTracer, RayCounts, Strategy};
+use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy};
 use crate::math::Vec3;
-use crate::sampler::Sampler;
+use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -22,10 +22,27 @@ use std::time::{Duration, Instant};
 pub struct RenderSettings {
     /// The light-finding strategy.
     pub strategy: Strategy,
+    /// The sample generator.
+    pub sampler: SamplerKind,
+    /// How Russian roulette ends paths.
+    pub roulette: Roulette,
     /// The most passes to render; `None` means until the observer stops it.
     pub max_passes: Option<u32>,
     /// Seed of every random stream.
     pub seed: u64,
+}
+
+impl RenderSettings {
+    /// `strategy` with the default sampler (Sobol) and the strategy's default roulette.
+    pub fn new(strategy: Strategy, max_passes: Option<u32>, seed: u64) -> Self {
+        RenderSettings {
+            strategy,
+            sampler: SamplerKind::default(),
+            roulette: Roulette::default_for(strategy),
+            max_passes,
+            seed,
+        }
+    }
 }
 
 /// What the observer is told after each pass.
@@ -83,7 +100,7 @@ pub fn render(
     observer: &mut dyn PassObserver,
 ) -> RenderOutput {
     let (w, h) = (scene.width as usize, scene.height as usize);
-    let tracer = PathTracer::new(scene, accel, settings.strategy);
+    let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette);
     let mut film = Film::new(w, h);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut rays = RayCounts::default();
@@ -95,7 +112,22 @@ pub fn render(
         let pass_rays = pass_buf
             .par_chunks_mut(w)
             .enumerate()
-            .map(|(y, row)| render_row(&tracer, scene, settings.seed, pass, y as u32, row))
+            .map(|(y, row)| {
+                let y = y as u32;
+                match settings.sampler {
+                    SamplerKind::Independent => render_row::<IndependentSampler>(
+                        &tracer,
+                        scene,
+                        settings.seed,
+                        pass,
+                        y,
+                        row,
+                    ),
+                    SamplerKind::Sobol => {
+                        render_row::<SobolSampler>(&tracer, scene, settings.seed, pass, y, row)
+                    }
+                }
+            })
             .reduce(RayCounts::default, |mut a, b| {
                 a += b;
                 a
@@ -123,7 +155,7 @@ pub fn render(
 }
 
 /// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
-fn render_row(
+fn render_row<S: Sampler>(
     tracer: &PathTracer<'_>,
     scene: &Scene,
     seed: u64,
@@ -135,7 +167,7 @@ fn render_row(
     for (x, out) in row.iter_mut().enumerate() {
         let x = x as u32;
         let pixel = y as u64 * scene.width as u64 + x as u64;
-        let mut sampler = Sampler::new(seed, pixel, pass as u64);
+        let mut sampler = S::start(seed, pixel, pass as u64);
         let jitter = sampler.next_2d();
         let ray = scene
             .camera

@@ -23,11 +23,7 @@ fn write_reference(dir: &Path) -> PathBuf {
     scene.width = W;
     scene.height = H;
     let accel = accel::build(BackendKind::Embree, &scene).unwrap();
-    let settings = RenderSettings {
-        strategy: Strategy::Mis,
-        max_passes: Some(REF_SPP),
-        seed: 0xfeed,
-    };
+    let settings = RenderSettings::new(Strategy::Mis, Some(REF_SPP), 0xfeed);
     let mut go_on = |_: &Film, _: &PassReport| Control::Continue;
     let out = render::render(&scene, accel.as_ref(), &settings, &mut go_on);
     let path = dir.join("reference.exr");

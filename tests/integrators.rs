@@ -8,11 +8,11 @@
 use pathlight::accel::{self, Accel, BackendKind};
 use pathlight::camera::Camera;
 use pathlight::film::Film;
-use pathlight::integrator::{PathTracer, RayCounts, Strategy};
+use pathlight::integrator::{PathTracer, RayCounts, Roulette, Strategy};
 use pathlight::material::Material;
 use pathlight::math::{Quat, Vec3};
 use pathlight::render::{self, Control, PassReport, RenderSettings};
-use pathlight::sampler::Sampler;
+use pathlight::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use pathlight::scene::{Mesh, Scene, Shape, Sphere, SphereLight};
 
 /// A light sphere (radiance `le`, radius `r`) centred at height `d` over a floor of albedo
@@ -57,22 +57,131 @@ fn analytic(le: f32, r: f32, d: f32, rho: f32) -> Scene {
     }
 }
 
-/// Mean and σ of the mean of `n` samples of the centre pixel's green channel.
-fn estimate(scene: &Scene, accel: &dyn Accel, strategy: Strategy, n: u32) -> (f64, f64) {
-    let tracer = PathTracer::new(scene, accel, strategy);
+/// A closed diffuse sphere (radius `big`, albedo `rho`) around a sphere light (radiance
+/// `le`, radius `r`) at its centre; the camera, between the two, looks at the wall.
+///
+/// Every wall point sees the light over the projected solid angle `π s`, `s = (r/big)²`,
+/// and the (uniformly lit) wall over the rest, so the wall's radiance solves
+/// `L = ρ (Le s + L (1 − s))`: `L = ρ Le s / (1 − ρ (1 − s))`, a sum over every bounce.
+fn closed_sphere(le: f32, r: f32, big: f32, rho: f32) -> (Scene, f64) {
+    let light = Sphere {
+        center: Vec3::ZERO,
+        radius: r,
+        material: 1,
+    };
+    let wall = Sphere {
+        center: Vec3::ZERO,
+        radius: big,
+        material: 0,
+    };
+    let scene = Scene {
+        width: 1,
+        height: 1,
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, 0.5 * (r + big)),
+            orientation: Quat::from_rotation_x(std::f32::consts::PI),
+            ry: 1e-4,
+        },
+        materials: vec![
+            Material::diffuse(Vec3::splat(rho)),
+            Material::light(Vec3::splat(le)),
+        ],
+        shapes: vec![Shape::Sphere(wall), Shape::Sphere(light)],
+        lights: vec![SphereLight {
+            shape: 1,
+            center: light.center,
+            radius: r,
+            radiance: Vec3::splat(le),
+        }],
+    };
+    let (rho, le, s) = (rho as f64, le as f64, (r as f64 / big as f64).powi(2));
+    (scene, rho * le * s / (1.0 - rho * (1.0 - s)))
+}
+
+/// One radiance sample (green channel) of the 1×1 scene's pixel.
+fn sample_pixel<S: Sampler>(tracer: &PathTracer<'_>, scene: &Scene, mut s: S) -> f64 {
     let mut counts = RayCounts::default();
-    let (mut sum, mut sum2) = (0.0f64, 0.0f64);
-    for pass in 0..n {
-        let mut s = Sampler::new(11, 0, pass as u64);
-        let j = s.next_2d();
-        let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
-        let l = tracer.radiance(&ray, &mut s, &mut counts).y as f64;
-        sum += l;
-        sum2 += l * l;
+    let j = s.next_2d();
+    let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
+    tracer.radiance(&ray, &mut s, &mut counts).y as f64
+}
+
+/// Mean and σ of the mean of `xs`.
+fn mean_sigma(xs: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut n, mut sum, mut sum2) = (0.0f64, 0.0f64, 0.0f64);
+    for x in xs {
+        n += 1.0;
+        sum += x;
+        sum2 += x * x;
     }
-    let mean = sum / n as f64;
-    let var = (sum2 / n as f64 - mean * mean).max(0.0) * n as f64 / (n as f64 - 1.0);
-    (mean, (var / n as f64).sqrt())
+    let mean = sum / n;
+    let var = (sum2 / n - mean * mean).max(0.0) * n / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+const SEED: u64 = 11;
+
+/// Mean and σ of the mean of `n` independent samples of the pixel's green channel.
+fn estimate(
+    scene: &Scene,
+    accel: &dyn Accel,
+    strategy: Strategy,
+    roulette: Roulette,
+    n: u32,
+) -> (f64, f64) {
+    let tracer = PathTracer::new(scene, accel, strategy, roulette);
+    mean_sigma((0..n).map(|pass| {
+        sample_pixel(
+            &tracer,
+            scene,
+            IndependentSampler::new(SEED, 0, pass as u64),
+        )
+    }))
+}
+
+/// Mean and σ of the mean over `seeds` scramble seeds of the `passes`-pass Sobol estimate
+/// (the seeds' estimates are independent; the passes within one are not).
+fn estimate_sobol(
+    scene: &Scene,
+    accel: &dyn Accel,
+    strategy: Strategy,
+    roulette: Roulette,
+    seeds: u64,
+    passes: u64,
+) -> (f64, f64) {
+    let tracer = PathTracer::new(scene, accel, strategy, roulette);
+    mean_sigma((0..seeds).map(|seed| {
+        (0..passes)
+            .map(|pass| sample_pixel(&tracer, scene, SobolSampler::new(seed, 0, pass)))
+            .sum::<f64>()
+            / passes as f64
+    }))
+}
+
+/// Asserts `mean ± sigma` is within 3σ of `expected` and σ is below 1 % of it.
+///
+/// σ = 0 is allowed only with the exact answer: a stratified sampler integrates an
+/// indicator whose edge falls on a stratum boundary without error (implicit paths of the
+/// analytic scene hit its light for exactly a quarter of the cosine-weighted directions,
+/// `u.x > 3/4`, so 256 Sobol passes give exactly 0.7).
+fn assert_unbiased(what: &str, (mean, sigma): (f64, f64), expected: f64) {
+    let z = (mean - expected) / sigma;
+    println!("{what}: {mean:.5} ± {sigma:.5} (expected {expected:.5}, z = {z:.2})");
+    if sigma == 0.0 {
+        assert!(
+            (mean - expected).abs() < 1e-6 * expected,
+            "{what}: every estimate is {mean}, not {expected}"
+        );
+        return;
+    }
+    assert!(
+        sigma < 0.01 * expected,
+        "{what}: σ {sigma} is not a sharp test"
+    );
+    assert!(
+        z.abs() < 3.0,
+        "{what}: {mean} ± {sigma} is {z:.1}σ from {expected}"
+    );
 }
 
 #[test]
@@ -83,19 +192,56 @@ fn analytic_scene_converges_to_the_closed_form() {
     for kind in [BackendKind::Embree, BackendKind::Obvhs] {
         let accel = accel::build(kind, &scene).unwrap();
         for strategy in Strategy::ALL {
-            let (mean, sigma) = estimate(&scene, accel.as_ref(), strategy, 200_000);
-            let z = (mean - expected) / sigma;
-            println!(
-                "{kind} {strategy}: {mean:.5} ± {sigma:.5} (expected {expected:.5}, z = {z:.2})"
-            );
-            assert!(
-                sigma > 0.0 && sigma < 0.01 * expected,
-                "{kind} {strategy}: σ {sigma} is not a sharp test"
-            );
-            assert!(
-                z.abs() < 3.0,
-                "{kind} {strategy}: {mean} ± {sigma} is {z:.1}σ from {expected}"
-            );
+            for roulette in Roulette::ALL {
+                let est = estimate(&scene, accel.as_ref(), strategy, roulette, 200_000);
+                assert_unbiased(&format!("{kind} {strategy} {roulette}"), est, expected);
+            }
+        }
+    }
+}
+
+#[test]
+fn closed_sphere_converges_to_the_closed_form_over_every_bounce() {
+    // ρ = 0.8: the wall's radiance is 57 % multiply-scattered light, paths are long.
+    let (scene, expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    for kind in [BackendKind::Embree, BackendKind::Obvhs] {
+        let accel = accel::build(kind, &scene).unwrap();
+        for strategy in Strategy::ALL {
+            for roulette in Roulette::ALL {
+                let est = estimate(&scene, accel.as_ref(), strategy, roulette, 100_000);
+                assert_unbiased(
+                    &format!("closed {kind} {strategy} {roulette}"),
+                    est,
+                    expected,
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn sobol_sampler_is_unbiased_across_scramble_seeds() {
+    // 256 independent scramble seeds × 256 passes: the seeds' estimates are i.i.d., so
+    // their mean has σ = sd / √256, estimated from them.
+    let (analytic, a_expected) = {
+        let (le, r, d, rho) = (4.0, 1.5, 3.0, 0.7);
+        (analytic(le, r, d, rho), (rho * le * r * r / (d * d)) as f64)
+    };
+    let (closed, c_expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    for (name, scene, expected) in [
+        ("analytic", &analytic, a_expected),
+        ("closed", &closed, c_expected),
+    ] {
+        let accel = accel::build(BackendKind::Embree, scene).unwrap();
+        for strategy in Strategy::ALL {
+            for roulette in Roulette::ALL {
+                let est = estimate_sobol(scene, accel.as_ref(), strategy, roulette, 256, 256);
+                assert_unbiased(
+                    &format!("sobol {name} {strategy} {roulette}"),
+                    est,
+                    expected,
+                );
+            }
         }
     }
 }
@@ -133,10 +279,10 @@ fn block_stats(
         prev = bm;
         Control::Continue
     };
+    // Passes must be independent for the σ above: pin the independent sampler.
     let settings = RenderSettings {
-        strategy,
-        max_passes: Some(passes),
-        seed,
+        sampler: SamplerKind::Independent,
+        ..RenderSettings::new(strategy, Some(passes), seed)
     };
     render::render(scene, accel, &settings, &mut obs);
     let n = passes as f64;
@@ -210,11 +356,7 @@ fn render_image(
         .num_threads(threads)
         .build()
         .unwrap();
-    let settings = RenderSettings {
-        strategy,
-        max_passes: Some(passes),
-        seed: 9,
-    };
+    let settings = RenderSettings::new(strategy, Some(passes), 9);
     let out = pool.install(|| {
         render::render(
             scene,

@@ -238,6 +238,7 @@ fn first_in(ray: &Ray, t0: f32, t1: f32) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sampler::Sampler;
 
     fn sphere() -> Sphere {
         Sphere {
@@ -256,13 +257,9 @@ mod tests {
             Vec3::new(400.0, -400.0, 0.0),
             Vec3::new(400.0, 400.0, 0.0),
         );
-        let mut s = crate::sampler::Sampler::new(4, 0, 0);
+        let mut s = crate::sampler::IndependentSampler::new(4, 0, 0);
         for _ in 0..20_000 {
-            let p = Vec3::new(
-                s.next_f32() * 2.0 - 1.0 + 1.0,
-                s.next_f32() * 2.0 - 1.5,
-                0.0,
-            );
+            let p = Vec3::new(s.next_1d() * 2.0 - 1.0 + 1.0, s.next_1d() * 2.0 - 1.5, 0.0);
             let o = crate::math::offset_ray_origin(p, Vec3::Z);
             let d = crate::material::sample_cosine_hemisphere(s.next_2d());
             assert!(

@@ -20,7 +20,7 @@ use crate::film::Film;
 use crate::integrator::{RayCounts, Strategy};
 use crate::math::Ray;
 use crate::render::{self, Control, PassReport, RenderSettings};
-use crate::sampler::Sampler;
+use crate::sampler::{Sampler, SobolSampler};
 use crate::scene::Scene;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -260,11 +260,7 @@ pub fn time_renders(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let settings = RenderSettings {
-        strategy,
-        max_passes: Some(passes),
-        seed,
-    };
+    let settings = RenderSettings::new(strategy, Some(passes), seed);
     let mut out: Vec<RenderTiming> = accels
         .iter()
         .map(|_| RenderTiming {
@@ -348,14 +344,14 @@ pub fn control_speedup(threads: usize, (one, many): (Duration, Duration)) -> f64
     threads as f64 * one.as_secs_f64() / many.as_secs_f64().max(1e-12)
 }
 
-/// One jittered camera ray per pixel of the scene's image, drawn from the same random
-/// streams as pass `pass` of a render with `seed`.
+/// One jittered camera ray per pixel of the scene's image, drawn from the same samples
+/// as pass `pass` of a render with `seed` and the default (Sobol) sampler.
 pub fn camera_rays(scene: &Scene, seed: u64, pass: u64) -> Vec<Ray> {
     let (w, h) = (scene.width, scene.height);
     let mut rays = Vec::with_capacity(w as usize * h as usize);
     for y in 0..h {
         for x in 0..w {
-            let mut s = Sampler::new(seed, y as u64 * w as u64 + x as u64, pass);
+            let mut s = SobolSampler::new(seed, y as u64 * w as u64 + x as u64, pass);
             let j = s.next_2d();
             rays.push(scene.camera.ray(w, h, x, y, j.x, j.y));
         }

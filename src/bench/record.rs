@@ -99,11 +99,7 @@ pub fn record_render(
 ) -> Result<RecordedRays, rayon::ThreadPoolBuildError> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let recorder = Recorder::new(accel);
-    let settings = RenderSettings {
-        strategy,
-        max_passes: Some(passes),
-        seed,
-    };
+    let settings = RenderSettings::new(strategy, Some(passes), seed);
     let mut observer = |_: &crate::film::Film, _: &render::PassReport| Control::Continue;
     let out = pool.install(|| render::render(scene, &recorder, &settings, &mut observer));
     let (closest, occlusion) = recorder.into_rays();

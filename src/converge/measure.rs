@@ -33,11 +33,7 @@ pub fn render_image(
     quiet: bool,
 ) -> Image {
     let pb = bar(passes, "reference", quiet);
-    let settings = RenderSettings {
-        strategy,
-        max_passes: Some(passes),
-        seed,
-    };
+    let settings = RenderSettings::new(strategy, Some(passes), seed);
     let mut observer = |_: &film::Film, r: &PassReport| {
         pb.set_position(u64::from(r.passes));
         Control::Continue
@@ -60,11 +56,7 @@ pub fn measure_curve(
 ) -> Curve {
     let pb = bar(max_spp, strategy.name(), quiet);
     let marks = checkpoints(max_spp);
-    let settings = RenderSettings {
-        strategy,
-        max_passes: Some(max_spp),
-        seed,
-    };
+    let settings = RenderSettings::new(strategy, Some(max_spp), seed);
     let mut points = Vec::with_capacity(marks.len());
     let mut seconds = 0.0;
     let mut observer = |f: &film::Film, r: &PassReport| {

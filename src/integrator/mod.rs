@@ -20,8 +20,77 @@ use std::fmt;
 use std::ops::AddAssign;
 use std::str::FromStr;
 
-/// Continuation probability of Russian roulette; surviving paths are divided by it.
+/// Continuation probability of the chapter's Russian roulette; surviving paths are
+/// divided by it.
 pub const RUSSIAN_ROULETTE_PROB: f32 = 0.8;
+
+/// Throughput roulette: surfaces before this many bounces always extend the path
+/// (the first visible surface is bounce 0), so paths are never cut before the third
+/// vertex.
+pub const THROUGHPUT_RR_START: u32 = 2;
+
+/// Throughput roulette: the highest survival probability, so that every path ends even
+/// in a closed room whose albedo is 1 or more.
+pub const THROUGHPUT_RR_MAX: f32 = 0.95;
+
+/// How Russian roulette ends paths.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Roulette {
+    /// The chapter's: every extension survives with probability 0.8.
+    Chapter,
+    /// From bounce [`THROUGHPUT_RR_START`] on, survive with probability
+    /// `min(0.95, largest component of the path weight)` (pbrt's and Mitsuba's rule):
+    /// bright paths go on, dark ones end early.
+    Throughput,
+}
+
+impl Roulette {
+    /// Every roulette.
+    pub const ALL: [Roulette; 2] = [Roulette::Chapter, Roulette::Throughput];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Roulette::Chapter => "chapter",
+            Roulette::Throughput => "throughput",
+        }
+    }
+
+    /// The default of a strategy: the chapter's for implicit and explicit (they reproduce
+    /// the chapter), throughput for MIS.
+    pub fn default_for(strategy: Strategy) -> Roulette {
+        match strategy {
+            Strategy::Implicit | Strategy::Explicit => Roulette::Chapter,
+            Strategy::Mis => Roulette::Throughput,
+        }
+    }
+
+    /// Survival probability at `bounce` for a path of weight `w`.
+    #[inline]
+    pub fn survival(self, bounce: u32, w: crate::math::Vec3) -> f32 {
+        match self {
+            Roulette::Chapter => RUSSIAN_ROULETTE_PROB,
+            Roulette::Throughput if bounce < THROUGHPUT_RR_START => 1.0,
+            Roulette::Throughput => w.max_element().min(THROUGHPUT_RR_MAX),
+        }
+    }
+}
+
+impl fmt::Display for Roulette {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Roulette {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Roulette::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown roulette '{s}' (expected throughput or chapter)"))
+    }
+}
 
 /// How a path finds light.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

@@ -11,7 +11,7 @@
 //!    angle (`GeometryFactor` carries both cosines), so multiplying by `cos θ` again would
 //!    count the cosine at `P` twice.
 
-use super::{RUSSIAN_ROULETTE_PROB, RayCounts, Strategy};
+use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
 use crate::light::{Light, geometry_factor};
 use crate::material::Brdf;
@@ -28,13 +28,19 @@ pub struct PathTracer<'a> {
     scene: &'a Scene,
     accel: &'a dyn Accel,
     strategy: Strategy,
+    roulette: Roulette,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
     light_of_shape: Vec<Option<u32>>,
 }
 
 impl<'a> PathTracer<'a> {
-    /// A path tracer over `scene` traced through `accel`.
-    pub fn new(scene: &'a Scene, accel: &'a dyn Accel, strategy: Strategy) -> Self {
+    /// A path tracer over `scene` traced through `accel`, ending paths by `roulette`.
+    pub fn new(
+        scene: &'a Scene,
+        accel: &'a dyn Accel,
+        strategy: Strategy,
+        roulette: Roulette,
+    ) -> Self {
         let mut light_of_shape = vec![None; scene.shapes.len()];
         for (i, l) in scene.lights.iter().enumerate() {
             light_of_shape[l.shape as usize] = Some(i as u32);
@@ -43,6 +49,7 @@ impl<'a> PathTracer<'a> {
             scene,
             accel,
             strategy,
+            roulette,
             light_of_shape,
         }
     }
@@ -52,8 +59,13 @@ impl<'a> PathTracer<'a> {
         self.strategy
     }
 
+    /// The roulette this tracer uses.
+    pub fn roulette(&self) -> Roulette {
+        self.roulette
+    }
+
     /// One radiance sample along `ray`, drawing random numbers from `sampler`.
-    pub fn radiance(&self, ray: &Ray, sampler: &mut Sampler, counts: &mut RayCounts) -> Vec3 {
+    pub fn radiance<S: Sampler>(&self, ray: &Ray, sampler: &mut S, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
         let Some(hit) = self.accel.intersect(ray) else {
             return Vec3::ZERO;
@@ -66,6 +78,7 @@ impl<'a> PathTracer<'a> {
         let mut wo = -ray.dir.normalize();
         let mut w = Vec3::ONE;
         let mut c = Vec3::ZERO;
+        let mut bounce = 0u32;
         loop {
             let brdf = mat.brdf();
             // Explicit light connection.
@@ -76,8 +89,9 @@ impl<'a> PathTracer<'a> {
                 }
                 Strategy::Mis => c += w * self.sample_light_mis(&p, wo, &brdf, sampler, counts),
             }
-            // Russian roulette: continue with probability 0.8.
-            if sampler.next_f32() >= RUSSIAN_ROULETTE_PROB {
+            // Russian roulette: continue with probability `survive`.
+            let survive = self.roulette.survival(bounce, w);
+            if sampler.next_1d() >= survive {
                 break;
             }
             // Extend the path.
@@ -92,8 +106,7 @@ impl<'a> PathTracer<'a> {
             if pdf_brdf <= 0.0 {
                 break;
             }
-            let pdf = pdf_brdf * RUSSIAN_ROULETTE_PROB;
-            w *= f / pdf;
+            w *= f / (pdf_brdf * survive);
             let q = Ray::new(offset_ray_origin(p.p, p.ng), in_dir);
             counts.bounce += 1;
             let Some(next_hit) = self.accel.intersect(&q) else {
@@ -107,7 +120,7 @@ impl<'a> PathTracer<'a> {
                     Strategy::Explicit => 0.5,
                     Strategy::Mis => {
                         let pdf_light = self.pdf_light_solid_angle(next_hit.geom, p.p);
-                        power_heuristic(pdf, pdf_light)
+                        power_heuristic(pdf_brdf, pdf_light)
                     }
                 };
                 c += w * weight * le;
@@ -116,6 +129,7 @@ impl<'a> PathTracer<'a> {
             p = next;
             mat = next_mat;
             wo = -in_dir;
+            bounce += 1;
         }
         c
     }
@@ -128,7 +142,7 @@ impl<'a> PathTracer<'a> {
         p: &SurfacePoint,
         wo: Vec3,
         brdf: &impl Brdf,
-        sampler: &mut Sampler,
+        sampler: &mut impl Sampler,
         counts: &mut RayCounts,
     ) -> Vec3 {
         let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
@@ -152,7 +166,7 @@ impl<'a> PathTracer<'a> {
         p: &SurfacePoint,
         wo: Vec3,
         brdf: &impl Brdf,
-        sampler: &mut Sampler,
+        sampler: &mut impl Sampler,
         counts: &mut RayCounts,
     ) -> Vec3 {
         let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
@@ -169,7 +183,8 @@ impl<'a> PathTracer<'a> {
         if !self.visible(p, l.p, counts) {
             return Vec3::ZERO;
         }
-        let pdf_brdf = brdf.pdf(p.ns, wo, in_dir) * RUSSIAN_ROULETTE_PROB;
+        // The roulette stays out of the weights: any pair summing to one is unbiased.
+        let pdf_brdf = brdf.pdf(p.ns, wo, in_dir);
         let f = brdf.eval(p.ns, wo, in_dir) * cos;
         power_heuristic(pdf_light, pdf_brdf) * f * light.radiance / pdf_light
     }
@@ -177,12 +192,12 @@ impl<'a> PathTracer<'a> {
     /// Chooses a light uniformly: the light, the probability of that choice, and two
     /// more uniform numbers for the point on it. Draws the same three numbers whatever
     /// which light is chosen, so random streams stay aligned. `None` without lights.
-    fn pick_light(&self, sampler: &mut Sampler) -> Option<(&SphereLight, f32, Vec2)> {
+    fn pick_light(&self, sampler: &mut impl Sampler) -> Option<(&SphereLight, f32, Vec2)> {
         let lights = &self.scene.lights;
         if lights.is_empty() {
             return None;
         }
-        let pick = sampler.next_f32();
+        let pick = sampler.next_1d();
         let u = sampler.next_2d();
         let n = lights.len();
         Some((

@@ -1,0 +1,156 @@
+//! Owen-scrambled Sobol points, padded in dimension pairs (Burley 2020, "Practical
+//! Hash-based Owen Scrambling").
+//!
+//! Every dimension slot of a pixel sample (one [`Sampler::next_1d`] or
+//! [`Sampler::next_2d`] call) takes point number `pass` of its own randomised copy of
+//! the first two Sobol dimensions:
+//!
+//! 1. the index is shuffled by a nested uniform scramble of its bits (each bit flipped
+//!    by a hash of the bits above it), so any aligned block of 2^k passes maps to an
+//!    aligned block of 2^k Sobol indices — the first 2^k passes still form a (0, k, 2)-net
+//!    — while different slots visit the points in unrelated orders, which decorrelates
+//!    the slots from each other;
+//! 2. the point's coordinates (dimension 0 is the bit-reversed index, dimension 1 a
+//!    product with the Pascal matrix over GF(2)) are each Owen-scrambled with their own
+//!    seed, which keeps the net and makes every point uniform on `[0, 1)²`.
+//!
+//! Both scrambles are Laine–Karras style hashes (the constants of Vegdahl 2021, "Building
+//! a better LK hash"); the seeds of a slot come from one SplitMix64 hash of (seed, pixel,
+//! slot). A 1-D draw is the first coordinate of its slot's 2-D point (a scrambled van der
+//! Corput sequence in shuffled order). Dimension 1 is evaluated with four byte tables
+//! built at compile time, so a 2-D draw costs one 64-bit hash, three LK hashes, a few bit
+//! reversals and at most four table look-ups — no loops, no allocation.
+
+use super::{Sampler, key, mix64, unit_f32};
+use crate::math::Vec2;
+
+/// The Sobol sampler of one pixel sample.
+pub struct SobolSampler {
+    /// Hash of (seed, pixel).
+    key: u64,
+    /// The point's index: the pass.
+    index: u32,
+    /// The next dimension slot.
+    slot: u32,
+}
+
+impl SobolSampler {
+    /// The sample for `pixel` (row-major index) in `pass` (the point's index; passes past
+    /// 2^32 wrap around), under a user `seed` (the scramble seed).
+    pub fn new(seed: u64, pixel: u64, pass: u64) -> Self {
+        SobolSampler {
+            key: key(seed, pixel),
+            index: pass as u32,
+            slot: 0,
+        }
+    }
+
+    /// The next slot's three 32-bit seeds: index shuffle, x scramble, y scramble.
+    #[inline]
+    fn next_seeds(&mut self) -> (u32, u32, u32) {
+        let h = mix64(self.key ^ u64::from(self.slot).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        self.slot = self.slot.wrapping_add(1);
+        let y = (h.wrapping_mul(0xd6e8_feb8_6659_fd93) >> 32) as u32;
+        (h as u32, (h >> 32) as u32, y)
+    }
+}
+
+impl Sampler for SobolSampler {
+    fn start(seed: u64, pixel: u64, pass: u64) -> Self {
+        Self::new(seed, pixel, pass)
+    }
+
+    #[inline]
+    fn next_1d(&mut self) -> f32 {
+        let (s_index, s_x, _) = self.next_seeds();
+        let i = shuffle(self.index, s_index);
+        unit_f32(owen(i.reverse_bits(), s_x))
+    }
+
+    #[inline]
+    fn next_2d(&mut self) -> Vec2 {
+        let (s_index, s_x, s_y) = self.next_seeds();
+        let i = shuffle(self.index, s_index);
+        Vec2::new(
+            unit_f32(owen(i.reverse_bits(), s_x)),
+            unit_f32(owen(sobol_dim1(i), s_y)),
+        )
+    }
+}
+
+/// Laine–Karras permutation: a bijection on `u32` in which bit `k` of the result depends
+/// only on bits `0..=k` of `x` (and on the seed).
+#[inline]
+fn laine_karras(mut x: u32, seed: u32) -> u32 {
+    x ^= x.wrapping_mul(0x3d20_adea);
+    x = x.wrapping_add(seed);
+    x = x.wrapping_mul((seed >> 16) | 1);
+    x ^= x.wrapping_mul(0x0552_6c56);
+    x ^= x.wrapping_mul(0x53a2_2864);
+    x
+}
+
+/// Owen scramble of a 0.32 fixed-point coordinate: each digit flipped by a hash of the
+/// digits before it.
+#[inline]
+fn owen(x: u32, seed: u32) -> u32 {
+    laine_karras(x.reverse_bits(), seed).reverse_bits()
+}
+
+/// Nested uniform shuffle of an index: bit `k` flipped by a hash of bits `k+1..`, so
+/// aligned blocks of 2^m indices map onto aligned blocks of 2^m indices.
+#[inline]
+fn shuffle(i: u32, seed: u32) -> u32 {
+    owen(i, seed)
+}
+
+/// Generator matrix columns of Sobol dimension 1 (primitive polynomial x + 1): the
+/// Pascal matrix mod 2, `v_0 = 2^31`, `v_k = v_{k−1} ^ (v_{k−1} >> 1)`.
+const fn dim1_directions() -> [u32; 32] {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
+    }
+    v
+}
+
+/// `TABLES[b][byte]`: the XOR of the direction numbers selected by `byte` at bits
+/// `8b..8b+8` of the index.
+const TABLES: [[u32; 256]; 4] = {
+    let v = dim1_directions();
+    let mut t = [[0u32; 256]; 4];
+    let mut b = 0;
+    while b < 4 {
+        let mut byte = 0;
+        while byte < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if byte & (1 << bit) != 0 {
+                    x ^= v[8 * b + bit];
+                }
+                bit += 1;
+            }
+            t[b][byte] = x;
+            byte += 1;
+        }
+        b += 1;
+    }
+    t
+};
+
+/// Sobol dimension 1 of point `i`, as 0.32 fixed point.
+#[inline]
+fn sobol_dim1(i: u32) -> u32 {
+    let b = i.to_le_bytes();
+    TABLES[0][b[0] as usize]
+        ^ TABLES[1][b[1] as usize]
+        ^ TABLES[2][b[2] as usize]
+        ^ TABLES[3][b[3] as usize]
+}
+
+#[cfg(test)]
+mod tests;
