@@ -17,9 +17,10 @@
 //! Both scrambles are Laine–Karras style hashes (the constants of Vegdahl 2021, "Building
 //! a better LK hash"); the seeds of a slot come from one SplitMix64 hash of (seed, pixel,
 //! slot). A 1-D draw is the first coordinate of its slot's 2-D point (a scrambled van der
-//! Corput sequence in shuffled order). Dimension 1 is evaluated with four byte tables
-//! built at compile time, so a 2-D draw costs one 64-bit hash, three LK hashes, a few bit
-//! reversals and at most four table look-ups — no loops, no allocation.
+//! Corput sequence in shuffled order). The index is bit-reversed once per sample and
+//! reversals that cancel are left out; dimension 1 comes from four byte tables built at
+//! compile time. A 2-D draw costs one 64-bit hash, three LK hashes, three bit reversals
+//! and four table look-ups — no loops, no allocation.
 
 use super::{Sampler, key, mix64, unit_f32};
 use crate::math::Vec2;
@@ -28,8 +29,8 @@ use crate::math::Vec2;
 pub struct SobolSampler {
     /// Hash of (seed, pixel).
     key: u64,
-    /// The point's index: the pass.
-    index: u32,
+    /// The point's index (the pass), bit-reversed.
+    rindex: u32,
     /// The next dimension slot.
     slot: u32,
 }
@@ -40,7 +41,7 @@ impl SobolSampler {
     pub fn new(seed: u64, pixel: u64, pass: u64) -> Self {
         SobolSampler {
             key: key(seed, pixel),
-            index: pass as u32,
+            rindex: (pass as u32).reverse_bits(),
             slot: 0,
         }
     }
@@ -63,17 +64,17 @@ impl Sampler for SobolSampler {
     #[inline]
     fn next_1d(&mut self) -> f32 {
         let (s_index, s_x, _) = self.next_seeds();
-        let i = shuffle(self.index, s_index);
-        unit_f32(owen(i.reverse_bits(), s_x))
+        let i = shuffle_reversed(self.rindex, s_index);
+        unit_f32(owen_dim0(i, s_x))
     }
 
     #[inline]
     fn next_2d(&mut self) -> Vec2 {
         let (s_index, s_x, s_y) = self.next_seeds();
-        let i = shuffle(self.index, s_index);
+        let i = shuffle_reversed(self.rindex, s_index);
         Vec2::new(
-            unit_f32(owen(i.reverse_bits(), s_x)),
-            unit_f32(owen(sobol_dim1(i), s_y)),
+            unit_f32(owen_dim0(i, s_x)),
+            unit_f32(laine_karras(sobol_dim1_reversed(i), s_y).reverse_bits()),
         )
     }
 }
@@ -92,16 +93,29 @@ fn laine_karras(mut x: u32, seed: u32) -> u32 {
 
 /// Owen scramble of a 0.32 fixed-point coordinate: each digit flipped by a hash of the
 /// digits before it.
-#[inline]
+#[cfg(test)]
 fn owen(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
 /// Nested uniform shuffle of an index: bit `k` flipped by a hash of bits `k+1..`, so
 /// aligned blocks of 2^m indices map onto aligned blocks of 2^m indices.
-#[inline]
+#[cfg(test)]
 fn shuffle(i: u32, seed: u32) -> u32 {
     owen(i, seed)
+}
+
+/// [`shuffle`] of the index whose bit reversal is `rindex` (precomputed once per sample).
+#[inline]
+fn shuffle_reversed(rindex: u32, seed: u32) -> u32 {
+    laine_karras(rindex, seed).reverse_bits()
+}
+
+/// Owen-scrambled Sobol dimension 0 of index `i`: `owen(reverse(i))`, with the two
+/// reversals cancelled.
+#[inline]
+fn owen_dim0(i: u32, seed: u32) -> u32 {
+    laine_karras(i, seed).reverse_bits()
 }
 
 /// Generator matrix columns of Sobol dimension 1 (primitive polynomial x + 1): the
@@ -118,7 +132,7 @@ const fn dim1_directions() -> [u32; 32] {
 }
 
 /// `TABLES[b][byte]`: the XOR of the direction numbers selected by `byte` at bits
-/// `8b..8b+8` of the index.
+/// `8b..8b+8` of the index, bit-reversed.
 const TABLES: [[u32; 256]; 4] = {
     let v = dim1_directions();
     let mut t = [[0u32; 256]; 4];
@@ -134,7 +148,7 @@ const TABLES: [[u32; 256]; 4] = {
                 }
                 bit += 1;
             }
-            t[b][byte] = x;
+            t[b][byte] = x.reverse_bits();
             byte += 1;
         }
         b += 1;
@@ -143,8 +157,14 @@ const TABLES: [[u32; 256]; 4] = {
 };
 
 /// Sobol dimension 1 of point `i`, as 0.32 fixed point.
-#[inline]
+#[cfg(test)]
 fn sobol_dim1(i: u32) -> u32 {
+    sobol_dim1_reversed(i).reverse_bits()
+}
+
+/// Sobol dimension 1 of point `i`, bit-reversed (what the Owen scramble hashes).
+#[inline]
+fn sobol_dim1_reversed(i: u32) -> u32 {
     let b = i.to_le_bytes();
     TABLES[0][b[0] as usize]
         ^ TABLES[1][b[1] as usize]

@@ -191,7 +191,7 @@ fn a_broken_scramble_fails_the_stratification_test() {
         });
         let (s_index, s_x, s_y) = s.next_seeds();
         let full_hash = |x: u32, seed: u32| (mix64(u64::from(x) ^ u64::from(seed) << 32)) as u32;
-        let i = shuffle(s.index, s_index);
+        let i = shuffle(s.rindex.reverse_bits(), s_index);
         Vec2::new(
             unit_f32(full_hash(i.reverse_bits(), s_x)),
             unit_f32(full_hash(sobol_dim1(i), s_y)),
@@ -223,6 +223,27 @@ fn one_dimensional_draws_are_stratified() {
                     "k {k} slot {skip}"
                 );
             }
+        }
+    }
+}
+
+#[test]
+fn fast_draws_equal_the_definition() {
+    // owen(sobol_d(shuffle(pass))), with every reversal written out.
+    for pass in [0u64, 1, 2, 3, 77, 1023, 65_537, 4_000_000_000] {
+        let mut s = SobolSampler::new(5, 123, pass);
+        let mut t = SobolSampler::new(5, 123, pass);
+        for _ in 0..4 {
+            let (s_index, s_x, s_y) = t.next_seeds();
+            let i = shuffle(pass as u32, s_index);
+            let want = Vec2::new(
+                unit_f32(owen(i.reverse_bits(), s_x)),
+                unit_f32(owen(sobol_dim1(i), s_y)),
+            );
+            assert_eq!(s.next_2d(), want, "pass {pass}");
+            let (s_index, s_x, _) = t.next_seeds();
+            let i = shuffle(pass as u32, s_index);
+            assert_eq!(s.next_1d(), unit_f32(owen(i.reverse_bits(), s_x)));
         }
     }
 }
