@@ -12,6 +12,7 @@
 //! reference's first passes, hiding their error).
 
 pub mod analysis;
+pub mod config;
 mod measure;
 pub mod plot;
 mod report;
