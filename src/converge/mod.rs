@@ -1,15 +1,20 @@
-//! `pathlight converge`: the chapter's convergence comparison, measured.
+//! `pathlight converge`: the chapter's convergence comparison, measured, for render
+//! configurations (strategy × sampler × roulette) side by side.
 //!
-//! Each strategy is rendered once, progressively, to `--max-spp` passes; after 1, 2, 4, …
-//! passes the film's mean is compared with a reference image (RMSE over all pixels and
-//! channels). From the curves come the **equal-quality ratios** — how many passes (and
-//! seconds) each strategy needs to reach the error implicit reaches at N — and the
-//! chapter's own comparisons (explicit@16 vs implicit@32, explicit@256 vs implicit@4096).
-//! The curves are also drawn as a log-log PNG plot.
+//! Each configuration is rendered once, progressively, to `--max-spp` passes; after 1, 2,
+//! 4, … passes the film's mean is compared with a reference image (RMSE over all pixels
+//! and channels). From the curves come the **efficiency** of each configuration at N —
+//! `1/(RMSE_c² · seconds)`, with the reference's own noise taken out of the RMSE — the
+//! **equal-quality ratios** (how many passes and seconds each one needs to reach the error
+//! the baseline reaches at N) and the chapter's own comparisons (explicit@16 vs
+//! implicit@32, explicit@256 vs implicit@4096). The curves are also drawn as a log-log PNG
+//! plot.
 //!
-//! Without `--reference`, a reference is rendered first with MIS at 4N passes and a seed
-//! independent of the curves' (the same seed would make the MIS curve's passes the
-//! reference's first passes, hiding their error).
+//! Without `--reference`, a reference is rendered first: two halves of 2N passes each with
+//! the render default for MIS, with two seeds independent of each other and of the curves'
+//! (the curves' seed would make that curve's passes the reference's first passes, hiding
+//! their error). Their average is the reference, and RMSE(half 1, half 2)/2 estimates its
+//! own RMSE ([`analysis::reference_rmse_from_halves`]).
 
 pub mod analysis;
 pub mod config;
@@ -20,43 +25,50 @@ mod report;
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Format, Image};
 use crate::integrator::Strategy;
-use analysis::{Curve, EqualQuality};
+use analysis::{Curve, Efficiency, EqualQuality};
 use anyhow::{Context, Result, bail};
 use clap::Args;
+pub use config::Config;
 use std::path::PathBuf;
 use std::time::Instant;
 
 pub use report::format_report;
 
-/// Passes of the rendered reference per pass of the curves (`--max-spp`).
+/// Passes of the rendered reference, both halves together, per pass of the curves
+/// (`--max-spp`).
 pub const REFERENCE_FACTOR: u32 = 4;
 
-/// Mixed into `--seed` for the rendered reference, so its streams are independent of the
-/// curves'.
-pub const REFERENCE_SEED_SALT: u64 = 0x5245_4645_5245_4e43;
+/// Mixed into `--seed` for the rendered reference's two halves, so their streams are
+/// independent of each other and of the curves'.
+pub const REFERENCE_SEED_SALTS: [u64; 2] = [0x5245_4645_5245_4e43, 0x5245_4648_414c_4632];
 
-/// The strategy whose final error the others are measured against, when it is listed.
-pub const BASELINE: Strategy = Strategy::Implicit;
+/// `--configs` when not given: the chapter's comparison, the previous MIS default and the
+/// current render default.
+pub const DEFAULT_CONFIGS: &str = "implicit/independent/chapter,explicit/independent/chapter,mis/independent/chapter,mis/sobol/throughput";
 
 /// Options of `pathlight converge`.
 #[derive(Args, Debug, Clone)]
 pub struct ConvergeArgs {
     /// The `.scn` file; the bundled test scene when omitted.
     pub scene: Option<PathBuf>,
-    /// Reference image (EXR, HDR or PNG) of the same size; rendered with MIS at 4 × max-spp
-    /// passes when omitted.
+    /// Reference image (EXR, HDR or PNG) of the same size; rendered as two halves of
+    /// 2 × max-spp passes (mis with its render defaults) when omitted.
     #[arg(long, value_name = "REF")]
     pub reference: Option<PathBuf>,
-    /// Passes of MIS the --reference file holds, to estimate its own noise.
-    #[arg(long, value_name = "N", requires = "reference", value_parser = clap::value_parser!(u32).range(1..))]
-    pub reference_spp: Option<u32>,
-    /// Also write the rendered reference to this file (e.g. to reuse it with --reference).
+    /// The --reference file's own RMSE against the truth (as printed by --save-reference),
+    /// subtracted in quadrature from the measured errors; without it nothing is subtracted.
+    #[arg(long, value_name = "E", requires = "reference", value_parser = parse_reference_rmse)]
+    pub reference_rmse: Option<f64>,
+    /// Also write the rendered reference (the halves' average) to this file and print its
+    /// estimated RMSE (to reuse it with --reference and --reference-rmse).
     #[arg(long, value_name = "OUT", conflicts_with = "reference")]
     pub save_reference: Option<PathBuf>,
-    /// Strategies to compare, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "implicit,explicit,mis", value_parser = parse_strategy)]
-    pub integrators: Vec<Strategy>,
-    /// Passes of each strategy (N); RMSE is recorded at 1, 2, 4, … and N.
+    /// Configurations to compare, comma-separated, each STRATEGY[/SAMPLER[/ROULETTE]]
+    /// (strategy implicit|explicit|mis, sampler sobol|independent, roulette
+    /// chapter|throughput; omitted parts take the render defaults).
+    #[arg(long, value_name = "LIST", value_delimiter = ',', default_value = DEFAULT_CONFIGS, value_parser = parse_config)]
+    pub configs: Vec<Config>,
+    /// Passes of each configuration (N); RMSE is recorded at 1, 2, 4, … and N.
     #[arg(long, default_value_t = 256, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub max_spp: u32,
     /// Override the scene's image width (keeps the camera's vertical field of view).
@@ -87,33 +99,68 @@ pub struct ConvergeArgs {
     pub quiet: bool,
 }
 
-fn parse_strategy(s: &str) -> Result<Strategy, String> {
-    s.trim().parse()
+fn parse_config(s: &str) -> Result<Config, String> {
+    s.parse()
+}
+
+fn parse_reference_rmse(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(e) if e.is_finite() && e >= 0.0 => Ok(e),
+        _ => Err(format!(
+            "'{s}': give the reference's RMSE as a number ≥ 0 (e.g. 0.0031)"
+        )),
+    }
 }
 
 fn parse_backend(s: &str) -> Result<BackendKind, String> {
     s.parse()
 }
 
+/// The configuration of the rendered reference: MIS with its render defaults.
+pub fn reference_config() -> Config {
+    Config::new(Strategy::Mis)
+}
+
+/// Seeds of the rendered reference's two halves for the curves' `seed`.
+pub fn reference_seeds(seed: u64) -> [u64; 2] {
+    REFERENCE_SEED_SALTS.map(|salt| seed ^ salt)
+}
+
 /// Where the reference came from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ReferenceSource {
-    /// Read from a file, holding `spp` passes of MIS if the user said so.
+    /// Read from a file.
     File {
         /// The file.
         path: PathBuf,
-        /// Its passes of MIS, from `--reference-spp`.
-        spp: Option<u32>,
+        /// Its own RMSE, from `--reference-rmse`.
+        rmse: Option<f64>,
     },
-    /// Rendered by the study with MIS.
+    /// Rendered by the study as the average of two independent halves.
     Rendered {
-        /// Its passes.
-        spp: u32,
-        /// Its seed.
-        seed: u64,
-        /// Render time in seconds.
+        /// The configuration of both halves.
+        config: Config,
+        /// Passes of each half.
+        spp_per_half: u32,
+        /// The halves' seeds.
+        seeds: [u64; 2],
+        /// Render time of both halves in seconds.
         seconds: f64,
+        /// Its estimated own RMSE: RMSE(half 1, half 2) / 2.
+        rmse: f64,
+        /// Where it was written (`--save-reference`).
+        saved: Option<PathBuf>,
     },
+}
+
+impl ReferenceSource {
+    /// The reference's own RMSE against the truth, when known.
+    pub fn rmse(&self) -> Option<f64> {
+        match self {
+            ReferenceSource::File { rmse, .. } => *rmse,
+            ReferenceSource::Rendered { rmse, .. } => Some(*rmse),
+        }
+    }
 }
 
 /// The outcome of a study.
@@ -123,28 +170,34 @@ pub struct Study {
     pub width: u32,
     /// Image height in pixels.
     pub height: u32,
-    /// Passes of each strategy.
+    /// Passes of each configuration.
     pub max_spp: u32,
     /// Where the reference came from.
     pub reference: ReferenceSource,
-    /// One curve per strategy, in the order asked for.
+    /// One curve per configuration, in the order asked for (duplicates removed).
     pub curves: Vec<Curve>,
-    /// The strategy whose final error the others are measured against (implicit when
-    /// listed, else the first one).
-    pub baseline: Strategy,
-    /// Passes and seconds each strategy needs to reach the baseline's final error.
+    /// The configuration whose final error the others are measured against (the chapter's
+    /// implicit/independent/chapter when listed, else the first one).
+    pub baseline: Config,
+    /// Passes and seconds each configuration needs to reach the baseline's final error.
     pub equal_quality: Vec<EqualQuality>,
-    /// Estimated RMSE of the reference itself, when its passes of MIS are known and MIS
-    /// was measured.
+    /// The reference's own RMSE, when known (estimated from the halves for a rendered
+    /// reference, `--reference-rmse` for a file).
     pub reference_rmse: Option<f64>,
     /// The plot written.
     pub plot: PathBuf,
 }
 
 impl Study {
-    /// The curve of `s`, if it was measured.
-    pub fn curve(&self, s: Strategy) -> Option<&Curve> {
-        self.curves.iter().find(|c| c.strategy == s)
+    /// The curve of `c`, if it was measured.
+    pub fn curve(&self, c: Config) -> Option<&Curve> {
+        self.curves.iter().find(|k| k.config == c)
+    }
+
+    /// Every curve's efficiency at `spp` passes (those that recorded it), in the curves'
+    /// order, with the reference's noise subtracted when it is known.
+    pub fn efficiency_at(&self, spp: u32) -> Vec<Efficiency> {
+        analysis::efficiency_at(&self.curves, spp, self.reference_rmse)
     }
 }
 
@@ -158,9 +211,14 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
 /// Measures the curves, writes the plot and returns the numbers (prints only progress and
 /// notes, to stderr, unless `quiet`).
 pub fn execute(args: &ConvergeArgs) -> Result<Study> {
-    let strategies = dedup(&args.integrators);
-    if strategies.is_empty() {
-        bail!("--integrators: give at least one of implicit, explicit, mis");
+    let configs = config::dedup(&args.configs);
+    if configs.is_empty() {
+        bail!("--configs: give at least one STRATEGY[/SAMPLER[/ROULETTE]]");
+    }
+    if let Some(e) = args.reference_rmse
+        && !(e.is_finite() && e >= 0.0)
+    {
+        bail!("--reference-rmse: {e} is not a number ≥ 0");
     }
     check_png_path(&args.output)?;
     if let Some(p) = &args.save_reference {
@@ -199,42 +257,65 @@ pub fn execute(args: &ConvergeArgs) -> Result<Study> {
             img,
             ReferenceSource::File {
                 path: path.clone(),
-                spp: args.reference_spp,
+                rmse: args.reference_rmse,
             },
         ),
         _ => {
-            let spp = args.max_spp.saturating_mul(REFERENCE_FACTOR);
-            let seed = args.seed ^ REFERENCE_SEED_SALT;
+            let config = reference_config();
+            let spp_per_half = args.max_spp.saturating_mul(REFERENCE_FACTOR / 2);
+            let seeds = reference_seeds(args.seed);
             eprintln!(
-                "no --reference given: rendering one first with mis at {spp} passes ({REFERENCE_FACTOR} × --max-spp, {w}x{h})"
+                "no --reference given: rendering one first with {config}, two halves of {spp_per_half} passes \
+                 with independent seeds ({REFERENCE_FACTOR} × --max-spp in all, {w}x{h})"
             );
             let t = Instant::now();
-            let img = pool.install(|| {
-                measure::render_image(
-                    scene,
-                    backend.as_ref(),
-                    Strategy::Mis,
-                    spp,
-                    seed,
-                    args.quiet,
-                )
+            let halves = [0, 1].map(|i| {
+                pool.install(|| {
+                    measure::render_image(
+                        scene,
+                        backend.as_ref(),
+                        config,
+                        spp_per_half,
+                        seeds[i],
+                        &format!("reference half {}/2", i + 1),
+                        args.quiet,
+                    )
+                })
             });
             let seconds = t.elapsed().as_secs_f64();
+            let rmse = analysis::reference_rmse_from_halves(&halves[0], &halves[1]);
+            let img = analysis::average(&halves[0], &halves[1]);
             if let Some(p) = &args.save_reference {
                 film::write_image(&img, p).context("--save-reference")?;
+                let e = significant(rmse, 4);
+                eprintln!(
+                    "reference written to {}; its estimated RMSE is {e} (reuse it with --reference {} --reference-rmse {e})",
+                    p.display(),
+                    p.display()
+                );
             }
-            (img, ReferenceSource::Rendered { spp, seed, seconds })
+            (
+                img,
+                ReferenceSource::Rendered {
+                    config,
+                    spp_per_half,
+                    seeds,
+                    seconds,
+                    rmse,
+                    saved: args.save_reference.clone(),
+                },
+            )
         }
     };
 
-    let curves: Vec<Curve> = strategies
+    let curves: Vec<Curve> = configs
         .iter()
-        .map(|&s| {
+        .map(|&c| {
             pool.install(|| {
                 measure::measure_curve(
                     scene,
                     backend.as_ref(),
-                    s,
+                    c,
                     args.max_spp,
                     args.seed,
                     &reference_img,
@@ -244,50 +325,41 @@ pub fn execute(args: &ConvergeArgs) -> Result<Study> {
         })
         .collect();
 
-    let baseline = if strategies.contains(&BASELINE) {
-        BASELINE
+    let baseline = if configs.contains(&Config::CHAPTER_IMPLICIT) {
+        Config::CHAPTER_IMPLICIT
     } else {
-        strategies[0]
+        configs[0]
     };
     let equal_quality = curves
         .iter()
-        .find(|c| c.strategy == baseline)
+        .find(|c| c.config == baseline)
         .map_or_else(Vec::new, |b| analysis::equal_quality(b, &curves));
-    let ref_spp = match &reference {
-        ReferenceSource::File { spp, .. } => *spp,
-        ReferenceSource::Rendered { spp, .. } => Some(*spp),
-    };
-    let reference_rmse = match (ref_spp, curves.iter().find(|c| c.strategy == Strategy::Mis)) {
-        (Some(r), Some(mis)) => mis
-            .points
-            .last()
-            .map(|p| analysis::reference_rmse(p.rmse, p.spp, r)),
-        _ => None,
-    };
     let study = Study {
         width: w,
         height: h,
         max_spp: args.max_spp,
+        reference_rmse: reference.rmse(),
         reference,
         curves,
         baseline,
         equal_quality,
-        reference_rmse,
         plot: args.output.clone(),
     };
     plot::write_plot(&study.curves, &report::plot_labels(&study), &args.output)?;
     Ok(study)
 }
 
-/// The strategies in the order given, each once.
-fn dedup(list: &[Strategy]) -> Vec<Strategy> {
-    let mut out: Vec<Strategy> = Vec::new();
-    for &s in list {
-        if !out.contains(&s) {
-            out.push(s);
-        }
+/// `v` with `digits` significant digits, in plain decimals down to 1e-4 (so it can be
+/// pasted back as `--reference-rmse`).
+pub(crate) fn significant(v: f64, digits: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
     }
-    out
+    if v.abs() < 1e-4 {
+        return format!("{:.*e}", (digits - 1).max(0) as usize, v);
+    }
+    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.decimals$}")
 }
 
 /// The plot must be a `.png` file name in a writable, existing directory.

@@ -1,4 +1,4 @@
-//! The convergence plot: RMSE against spp on log-log axes, one line per strategy, drawn
+//! The convergence plot: RMSE against spp on log-log axes, one line per config, drawn
 //! with plotters into an RGB buffer and written as a PNG (temporary file + rename, like
 //! the film's images).
 //!
@@ -6,7 +6,6 @@
 //! `ab_glyph`, so the plot needs no system fonts.
 
 use super::analysis::{Curve, MONTE_CARLO_SLOPE};
-use crate::integrator::Strategy;
 use anyhow::{Context, Result, anyhow};
 use image::{ExtendedColorType, ImageEncoder};
 use plotters::prelude::*;
@@ -26,12 +25,25 @@ pub struct PlotLabels {
     pub target: Option<(f64, String)>,
 }
 
-fn color(s: Strategy) -> RGBColor {
-    match s {
-        Strategy::Implicit => RGBColor(214, 39, 40),
-        Strategy::Explicit => RGBColor(31, 119, 180),
-        Strategy::Mis => RGBColor(44, 160, 44),
-    }
+/// Line colours by position in the list of curves (cycling after ten): the default list
+/// draws implicit red, explicit blue, MIS with independent samples green and the render
+/// default orange.
+pub const PALETTE: [(u8, u8, u8); 10] = [
+    (214, 39, 40),
+    (31, 119, 180),
+    (44, 160, 44),
+    (255, 127, 14),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+];
+
+fn color(i: usize) -> RGBColor {
+    let (r, g, b) = PALETTE[i % PALETTE.len()];
+    RGBColor(r, g, b)
 }
 
 fn register_fonts() {
@@ -170,8 +182,8 @@ fn draw(
             .label(text.as_str())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], grey.stroke_width(1)));
     }
-    for c in curves {
-        let col = color(c.strategy);
+    for (i, c) in curves.iter().enumerate() {
+        let col = color(i);
         let pts: Vec<(f64, f64)> = c
             .points
             .iter()
@@ -185,7 +197,7 @@ fn draw(
             .draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(2)))?
             .label(format!(
                 "{}: {:.1} ms/pass{slope}",
-                c.strategy,
+                c.config,
                 c.seconds_per_pass() * 1e3
             ))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 24, y)], col.stroke_width(3)));
