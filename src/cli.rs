@@ -28,7 +28,7 @@ Examples:
   pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)
   pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes
   pathlight bench                             backend, render and scaling tables (markdown)
-  pathlight converge --max-spp 1024           RMSE vs passes per strategy, with a plot";
+  pathlight converge --max-spp 1024           RMSE and efficiency per configuration, with a plot";
 
 /// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
 /// on Embree or obvhs).
