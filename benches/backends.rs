@@ -94,8 +94,8 @@ fn backends(c: &mut Criterion) {
             .map(|&k| (k, build(k, &scene).expect("backend builds")))
             .collect();
         let camera = measure::camera_rays(&scene, 0, 0);
-        // The recorded mix: one explicit (next-event estimation) pass through Embree.
-        let rec = record::record_render(&scene, accels[0].1.as_ref(), Strategy::Explicit, 1, 0)
+        // The recorded mix: one pass of the default integrator (MIS) through Embree.
+        let rec = record::record_render(&scene, accels[0].1.as_ref(), Strategy::Mis, 1, 0)
             .expect("a one-thread pool starts");
         let sets: [(&str, &[Ray], bool); 4] = [
             ("camera-closest", &camera, false),

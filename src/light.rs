@@ -16,6 +16,17 @@ pub struct LightSample {
     pub n: Vec3,
 }
 
+/// A direction chosen towards a light by [`Light::sample_solid_angle`].
+#[derive(Clone, Copy, Debug)]
+pub struct ConeSample {
+    /// The unit direction from the shading point.
+    pub wi: Vec3,
+    /// The point it reaches on the light.
+    pub light: LightSample,
+    /// Its density per unit solid angle.
+    pub pdf: f32,
+}
+
 /// What an integrator needs from a light.
 pub trait Light {
     /// Area sampling — `SampleLight`: a point uniform on the surface.
@@ -23,8 +34,9 @@ pub trait Light {
     /// Density of [`Light::sample_area`] per unit area — `PdfLight` for one light.
     fn pdf_area(&self) -> f32;
     /// Solid-angle sampling seen from `p`: a direction uniform in the cone the light
-    /// subtends, and the point it reaches. `None` when `p` is inside the light.
-    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<(Vec3, LightSample)>;
+    /// subtends, the point it reaches and the density of the direction (the value
+    /// [`Light::pdf_solid_angle`] gives). `None` when `p` is inside the light.
+    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<ConeSample>;
     /// Density of [`Light::sample_solid_angle`] per unit solid angle, for any direction
     /// inside the cone (0 when `p` is inside the light).
     fn pdf_solid_angle(&self, p: Vec3) -> f32;
@@ -43,7 +55,7 @@ impl Light for SphereLight {
         1.0 / (4.0 * PI * self.radius * self.radius)
     }
 
-    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<(Vec3, LightSample)> {
+    fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<ConeSample> {
         let to_c = self.center - p;
         let dc2 = to_c.length_squared();
         let r2 = self.radius * self.radius;
@@ -67,13 +79,14 @@ impl Light for SphereLight {
         let ds = dc * cos_t - (r2 - dc2 * sin2_t).max(0.0).sqrt();
         let q = p + ds * wi;
         let n = (q - self.center).normalize();
-        Some((
+        Some(ConeSample {
             wi,
-            LightSample {
+            light: LightSample {
                 p: self.center + self.radius * n,
                 n,
             },
-        ))
+            pdf: 1.0 / (2.0 * PI * one_minus_cos_max),
+        })
     }
 
     fn pdf_solid_angle(&self, p: Vec3) -> f32 {
@@ -140,7 +153,7 @@ mod tests {
         let wc = (l.center - p).normalize();
         let cos_max = (1.0 - l.radius * l.radius / (l.center - p).length_squared()).sqrt();
         chi2::assert_direction_density(
-            |u| l.sample_solid_angle(p, u).unwrap().0,
+            |u| l.sample_solid_angle(p, u).unwrap().wi,
             |w| if w.dot(wc) >= cos_max { pdf } else { 0.0 },
             wc,
             (cos_max as f64).acos(),
@@ -154,7 +167,9 @@ mod tests {
         let p = Vec3::new(0.0, 0.0, -1.0);
         let mut s = crate::sampler::IndependentSampler::new(1, 2, 3);
         for _ in 0..10_000 {
-            let (wi, ls) = l.sample_solid_angle(p, s.next_2d()).unwrap();
+            let c = l.sample_solid_angle(p, s.next_2d()).unwrap();
+            let (wi, ls) = (c.wi, c.light);
+            assert_eq!(c.pdf, l.pdf_solid_angle(p));
             assert!(((ls.p - l.center).length() - l.radius).abs() < 1e-4);
             // The point is along wi and faces p.
             let d = ls.p - p;

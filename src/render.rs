@@ -164,14 +164,13 @@ fn render_row<S: Sampler>(
     row: &mut [Vec3],
 ) -> RayCounts {
     let mut rays = RayCounts::default();
+    let camera = scene.camera.raster(scene.width, scene.height);
     for (x, out) in row.iter_mut().enumerate() {
         let x = x as u32;
         let pixel = y as u64 * scene.width as u64 + x as u64;
         let mut sampler = S::start(seed, pixel, pass as u64);
         let jitter = sampler.next_2d();
-        let ray = scene
-            .camera
-            .ray(scene.width, scene.height, x, y, jitter.x, jitter.y);
+        let ray = camera.ray(x, y, jitter.x, jitter.y);
         // A non-finite sample is passed on as it is: the film drops and counts it.
         *out = tracer.radiance(&ray, &mut sampler, &mut rays);
     }

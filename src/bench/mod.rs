@@ -47,8 +47,9 @@ pub struct BenchArgs {
     /// Passes recorded and timed per render.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub passes: u32,
-    /// The integrator whose rays are recorded and whose passes are timed.
-    #[arg(long, default_value = "explicit", value_parser = parse_strategy)]
+    /// The integrator whose rays are recorded and whose passes are timed (with the
+    /// render's default sampler and roulette).
+    #[arg(long, default_value = "mis", value_parser = parse_strategy)]
     pub integrator: Strategy,
     /// Repetitions of every timing; the fastest is kept.
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]

@@ -172,10 +172,11 @@ impl<'a> PathTracer<'a> {
         let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
             return Vec3::ZERO;
         };
-        let Some((in_dir, l)) = light.sample_solid_angle(p.p, u) else {
+        let Some(cone) = light.sample_solid_angle(p.p, u) else {
             return Vec3::ZERO;
         };
-        let pdf_light = light.pdf_solid_angle(p.p) * pick_pdf;
+        let (in_dir, l) = (cone.wi, cone.light);
+        let pdf_light = cone.pdf * pick_pdf;
         let cos = p.ns.dot(in_dir);
         if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
             return Vec3::ZERO;

@@ -15,14 +15,14 @@
 //!    seed, which keeps the net and makes every point uniform on `[0, 1)²`.
 //!
 //! Both scrambles are Laine–Karras style hashes (the constants of Vegdahl 2021, "Building
-//! a better LK hash"); the seeds of a slot come from one SplitMix64 hash of (seed, pixel,
-//! slot). A 1-D draw is the first coordinate of its slot's 2-D point (a scrambled van der
+//! a better LK hash"); the seeds of a slot come from a hash of (seed, pixel) and a cheap
+//! multiply-xorshift round with the slot number. A 1-D draw is the first coordinate of its slot's 2-D point (a scrambled van der
 //! Corput sequence in shuffled order). The index is bit-reversed once per sample and
 //! reversals that cancel are left out; dimension 1 comes from four byte tables built at
 //! compile time. A 2-D draw costs one 64-bit hash, three LK hashes, three bit reversals
 //! and four table look-ups — no loops, no allocation.
 
-use super::{Sampler, key, mix64, unit_f32};
+use super::{Sampler, key, unit_f32};
 use crate::math::Vec2;
 
 /// The Sobol sampler of one pixel sample.
@@ -49,9 +49,13 @@ impl SobolSampler {
     /// The next slot's three 32-bit seeds: index shuffle, x scramble, y scramble.
     #[inline]
     fn next_seeds(&mut self) -> (u32, u32, u32) {
-        let h = mix64(self.key ^ u64::from(self.slot).wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        // `key` is already a full hash of (seed, pixel); one multiply-xorshift round
+        // spreads the slot number over all 64 bits, a second multiply gives the third seed.
+        let mut h = self.key ^ u64::from(self.slot).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        h = (h ^ (h >> 32)).wrapping_mul(0xd6e8_feb8_6659_fd93);
+        h ^= h >> 32;
         self.slot = self.slot.wrapping_add(1);
-        let y = (h.wrapping_mul(0xd6e8_feb8_6659_fd93) >> 32) as u32;
+        let y = (h.wrapping_mul(0xa076_1d64_78bd_642f) >> 32) as u32;
         (h as u32, (h >> 32) as u32, y)
     }
 }

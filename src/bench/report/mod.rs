@@ -44,6 +44,12 @@ fn table(header: &[&str], rows: &[Vec<String>]) -> String {
     s
 }
 
+/// (render time − replay time of the same rays) ÷ rays, in ns (on-CPU time where known).
+fn non_query_ns(render: &super::measure::RenderTiming, raw: &super::measure::Replay) -> f64 {
+    let rays = render.rays.total().max(1) as f64;
+    render.time.best().as_secs_f64() * 1e9 / rays - raw.mix_ns()
+}
+
 fn verdict(ok: bool) -> String {
     if ok {
         "met".into()
@@ -179,6 +185,7 @@ impl Report<'_> {
                     mb(render.mrays()),
                     mb(raw.mix_mrays()),
                     format!("{:.2}", render.mrays() / raw.mix_mrays()),
+                    format!("{:.0}", non_query_ns(render, raw)),
                     format!("{:.2}", render.mrays() / raw_embree),
                     format!("{:.2}", render.mrays_wall() / r.replay[E].mix_mrays_wall()),
                     format!(
@@ -190,7 +197,9 @@ impl Report<'_> {
         }
         format!(
             "### Render ray rate vs raw ray rate on the same rays (1 thread)\n\n\
-             Rates by on-CPU time; the wall-time ratio is given beside.\n\n{}\n",
+             Rates by on-CPU time; the wall-time ratio is given beside. Non-query ns/ray = \
+             (render time − replay time of the same rays) ÷ rays: what the integrator, the \
+             sampler and the film cost per ray, beside the queries.\n\n{}\n",
             table(
                 &[
                     "scene",
@@ -200,6 +209,7 @@ impl Report<'_> {
                     "render Mray/s",
                     "raw Mray/s (this backend)",
                     "render ÷ raw (this backend)",
+                    "non-query ns/ray",
                     "render ÷ raw Embree",
                     "same, by wall time",
                     "render time ÷ Embree's",

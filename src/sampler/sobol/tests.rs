@@ -1,6 +1,7 @@
 use super::*;
 use crate::chi2;
 use crate::sampler::IndependentSampler;
+use crate::sampler::mix64;
 
 /// Sobol dimension 1 by the definition: XOR of the direction numbers of the set bits.
 fn sobol_dim1_by_bits(i: u32) -> u32 {
