@@ -2,8 +2,8 @@
 //!
 //! In the spirit of pbrt's `Primitive`, a backend has three required methods: build it
 //! from a scene's primitives, find the closest hit, and answer an occlusion query.
-//! Batched queries are provided methods with scalar defaults, so packet or stream
-//! traversal (`rtcIntersect8/16`) can be added later without touching integrators.
+//! (Batched queries were removed: nothing but tests called them. Packets of camera rays
+//! are a small share of a path's rays — 1 of about 7 with MIS — so they were not added.)
 
 pub mod brute;
 // The FFI layer: the only module allowed unsafe code (see the crate doc).
@@ -48,20 +48,6 @@ pub trait Accel: Send + Sync {
 
     /// True when anything is hit with `t` in `[ray.tmin, ray.tmax)`.
     fn occluded(&self, ray: &Ray) -> bool;
-
-    /// Closest hits for a batch of rays (`hits.len() == rays.len()`).
-    fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
-        for (r, h) in rays.iter().zip(hits.iter_mut()) {
-            *h = self.intersect(r);
-        }
-    }
-
-    /// Occlusion for a batch of rays (`out.len() == rays.len()`).
-    fn occluded_batch(&self, rays: &[Ray], out: &mut [bool]) {
-        for (r, o) in rays.iter().zip(out.iter_mut()) {
-            *o = self.occluded(r);
-        }
-    }
 }
 
 /// The backends selectable at run time (`--backend`).

@@ -21,21 +21,6 @@ fn assert_never_hit(kind: BackendKind, accel: &dyn Accel, rays: &[Ray], what: &s
         assert_eq!(accel.intersect(r), None, "{kind} {what}: {r:?}");
         assert!(!accel.occluded(r), "{kind} {what}: occluded {r:?}");
     }
-    let mut hits = vec![
-        Some(Hit {
-            t: 0.0,
-            geom: 0,
-            prim: 0,
-            u: 0.0,
-            v: 0.0
-        });
-        rays.len()
-    ];
-    accel.intersect_batch(rays, &mut hits);
-    assert!(hits.iter().all(Option::is_none), "{kind} {what}: batch");
-    let mut occ = vec![true; rays.len()];
-    accel.occluded_batch(rays, &mut occ);
-    assert!(occ.iter().all(|o| !o), "{kind} {what}: batch occluded");
 }
 
 #[test]

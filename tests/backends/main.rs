@@ -30,7 +30,6 @@ mod edge_cases;
 use compare::*;
 use pathlight::accel::testscene::{self, RayKind};
 use pathlight::accel::{BackendKind, build};
-use pathlight::math::Ray;
 use pathlight::scene::Hit;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -172,17 +171,6 @@ fn every_backend_agrees_with_brute_force() {
             occ_ambiguous as f64 <= MAX_AMBIGUOUS_OCCLUSION * occ_checks as f64,
             "{kind}: {occ_ambiguous} ambiguous occlusion answers of {occ_checks}"
         );
-
-        // The batched entry points answer like the scalar ones.
-        let sample: Vec<Ray> = rays.iter().step_by(37).map(|r| r.ray).collect();
-        let mut hits = vec![None; sample.len()];
-        accel.intersect_batch(&sample, &mut hits);
-        let mut occ = vec![false; sample.len()];
-        accel.occluded_batch(&sample, &mut occ);
-        for ((r, h), o) in sample.iter().zip(&hits).zip(&occ) {
-            assert_eq!(*h, accel.intersect(r), "{kind}: batch intersect");
-            assert_eq!(*o, accel.occluded(r), "{kind}: batch occluded");
-        }
     }
     for f in failures.iter().take(20) {
         println!("FAIL {f}");
