@@ -4,7 +4,7 @@
 
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film};
-use crate::integrator::{RayCounts, Roulette, Strategy};
+use crate::integrator::{RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::SamplerKind;
 use crate::scene::{self, LoadedScene};
@@ -98,6 +98,10 @@ pub struct RenderArgs {
     /// Default: throughput for mis, chapter for implicit and explicit.
     #[arg(long = "rr", value_name = "ROULETTE", value_parser = parse_roulette)]
     pub roulette: Option<Roulette>,
+    /// Throughput roulette: bounces that always continue before it starts (the first
+    /// visible surface is bounce 0). Default 2.
+    #[arg(long, value_name = "N")]
+    pub rr_depth: Option<u32>,
     /// The ray-query backend: embree, obvhs (or brute, the slow test reference).
     #[arg(long, default_value = "embree", value_parser = parse_backend)]
     pub backend: BackendKind,
@@ -175,6 +179,7 @@ impl Default for RenderArgs {
             integrator: Strategy::Mis,
             sampler: SamplerKind::Sobol,
             roulette: None,
+            rr_depth: None,
             backend: BackendKind::Embree,
             seed: 0,
             threads: None,
@@ -256,6 +261,12 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         && !(t.is_finite() && t > 0.0)
     {
         bail!("--time must be a positive number of seconds, got {t}");
+    }
+    if args.rr_depth.is_some() && args.roulette() != Roulette::Throughput {
+        bail!(
+            "--rr-depth applies to throughput roulette only (this render uses {} roulette)",
+            args.roulette()
+        );
     }
     let outputs = if args.outputs.is_empty() {
         vec![
@@ -339,6 +350,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         strategy: args.integrator,
         sampler: args.sampler,
         roulette: args.roulette(),
+        rr_depth: args.rr_depth.unwrap_or(THROUGHPUT_RR_START),
         max_passes,
         seed: args.seed,
     };

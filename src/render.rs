@@ -10,7 +10,7 @@
 
 use crate::accel::Accel;
 use crate::film::Film;
-use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy};
+use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::math::Vec3;
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
@@ -26,6 +26,8 @@ pub struct RenderSettings {
     pub sampler: SamplerKind,
     /// How Russian roulette ends paths.
     pub roulette: Roulette,
+    /// First bounce of throughput roulette.
+    pub rr_depth: u32,
     /// The most passes to render; `None` means until the observer stops it.
     pub max_passes: Option<u32>,
     /// Seed of every random stream.
@@ -39,6 +41,7 @@ impl RenderSettings {
             strategy,
             sampler: SamplerKind::default(),
             roulette: Roulette::default_for(strategy),
+            rr_depth: THROUGHPUT_RR_START,
             max_passes,
             seed,
         }
@@ -100,7 +103,8 @@ pub fn render(
     observer: &mut dyn PassObserver,
 ) -> RenderOutput {
     let (w, h) = (scene.width as usize, scene.height as usize);
-    let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette);
+    let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
+        .with_rr_depth(settings.rr_depth);
     let mut film = Film::new(w, h);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut rays = RayCounts::default();

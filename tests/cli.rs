@@ -60,6 +60,19 @@ fn bad_flags_are_refused() {
             "--time must be a positive number",
         ),
         (&["render", "--threads", "0"][..], "--threads"),
+        (
+            &["render", "--sampler", "halton"][..],
+            "unknown sampler 'halton'",
+        ),
+        (
+            &["render", "--rr", "always"][..],
+            "unknown roulette 'always'",
+        ),
+        (
+            &["render", "--integrator", "explicit", "--rr-depth", "3"][..],
+            "--rr-depth applies to throughput roulette only",
+        ),
+        (&["render", "--rr-depth", "x"][..], "--rr-depth"),
         (&["render", "--width", "0"][..], "--width"),
         (&["render", "--checkpoints", "8,x"][..], "--checkpoints"),
         (&["render", "-o", "image.jpg"][..], "image.jpg"),

@@ -129,7 +129,11 @@ fn estimate(
     roulette: Roulette,
     n: u32,
 ) -> (f64, f64) {
-    let tracer = PathTracer::new(scene, accel, strategy, roulette);
+    estimate_with(PathTracer::new(scene, accel, strategy, roulette), scene, n)
+}
+
+/// [`estimate`] with a tracer as given.
+fn estimate_with(tracer: PathTracer<'_>, scene: &Scene, n: u32) -> (f64, f64) {
     mean_sigma((0..n).map(|pass| {
         sample_pixel(
             &tracer,
@@ -215,6 +219,25 @@ fn closed_sphere_converges_to_the_closed_form_over_every_bounce() {
                     expected,
                 );
             }
+        }
+    }
+}
+
+#[test]
+fn throughput_roulette_is_unbiased_from_any_depth() {
+    // From the first visible surface (0) to well past the typical path length (6).
+    let (scene, expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    for depth in [0, 1, 6] {
+        for strategy in Strategy::ALL {
+            let tracer = PathTracer::new(&scene, accel.as_ref(), strategy, Roulette::Throughput)
+                .with_rr_depth(depth);
+            let est = estimate_with(tracer, &scene, 100_000);
+            assert_unbiased(
+                &format!("closed {strategy} rr-depth {depth}"),
+                est,
+                expected,
+            );
         }
     }
 }

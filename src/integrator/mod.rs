@@ -24,9 +24,9 @@ use std::str::FromStr;
 /// divided by it.
 pub const RUSSIAN_ROULETTE_PROB: f32 = 0.8;
 
-/// Throughput roulette: surfaces before this many bounces always extend the path
-/// (the first visible surface is bounce 0), so paths are never cut before the third
-/// vertex.
+/// Throughput roulette, by default: surfaces before this many bounces always extend the
+/// path (the first visible surface is bounce 0), so paths are never cut before the third
+/// vertex (`--rr-depth`, Mitsuba's `rr_depth`).
 pub const THROUGHPUT_RR_START: u32 = 2;
 
 /// Throughput roulette: the highest survival probability, so that every path ends even
@@ -38,7 +38,7 @@ pub const THROUGHPUT_RR_MAX: f32 = 0.95;
 pub enum Roulette {
     /// The chapter's: every extension survives with probability 0.8.
     Chapter,
-    /// From bounce [`THROUGHPUT_RR_START`] on, survive with probability
+    /// From bounce `rr_depth` ([`THROUGHPUT_RR_START`] by default) on, survive with probability
     /// `min(0.95, largest component of the path weight)` (pbrt's and Mitsuba's rule):
     /// bright paths go on, dark ones end early.
     Throughput,
@@ -65,12 +65,13 @@ impl Roulette {
         }
     }
 
-    /// Survival probability at `bounce` for a path of weight `w`.
+    /// Survival probability at `bounce` for a path of weight `w`, throughput roulette
+    /// starting at bounce `rr_depth`.
     #[inline]
-    pub fn survival(self, bounce: u32, w: crate::math::Vec3) -> f32 {
+    pub fn survival(self, bounce: u32, rr_depth: u32, w: crate::math::Vec3) -> f32 {
         match self {
             Roulette::Chapter => RUSSIAN_ROULETTE_PROB,
-            Roulette::Throughput if bounce < THROUGHPUT_RR_START => 1.0,
+            Roulette::Throughput if bounce < rr_depth => 1.0,
             Roulette::Throughput => w.max_element().min(THROUGHPUT_RR_MAX),
         }
     }

@@ -29,6 +29,8 @@ pub struct PathTracer<'a> {
     accel: &'a dyn Accel,
     strategy: Strategy,
     roulette: Roulette,
+    /// First bounce of throughput roulette.
+    rr_depth: u32,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
     light_of_shape: Vec<Option<u32>>,
 }
@@ -50,8 +52,16 @@ impl<'a> PathTracer<'a> {
             accel,
             strategy,
             roulette,
+            rr_depth: super::THROUGHPUT_RR_START,
             light_of_shape,
         }
+    }
+
+    /// The same tracer with throughput roulette starting at bounce `rr_depth` (the first
+    /// visible surface is bounce 0); no effect on the chapter's roulette.
+    pub fn with_rr_depth(mut self, rr_depth: u32) -> Self {
+        self.rr_depth = rr_depth;
+        self
     }
 
     /// The strategy this tracer uses.
@@ -90,7 +100,7 @@ impl<'a> PathTracer<'a> {
                 Strategy::Mis => c += w * self.sample_light_mis(&p, wo, &brdf, sampler, counts),
             }
             // Russian roulette: continue with probability `survive`.
-            let survive = self.roulette.survival(bounce, w);
+            let survive = self.roulette.survival(bounce, self.rr_depth, w);
             if sampler.next_1d() >= survive {
                 break;
             }
