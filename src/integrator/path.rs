@@ -15,7 +15,7 @@ use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
 use crate::light::{Light, geometry_factor};
 use crate::material::Brdf;
-use crate::math::{Ray, Vec2, Vec3, offset_ray_origin};
+use crate::math::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{Scene, SphereLight, SurfacePoint};
 
@@ -117,12 +117,11 @@ impl<'a> PathTracer<'a> {
                 break;
             }
             w *= f / (pdf_brdf * survive);
-            let q = Ray::new(offset_ray_origin(p.p, p.ng), in_dir);
+            let q = Ray::new(p.origin, in_dir);
             counts.bounce += 1;
             let Some(next_hit) = self.accel.intersect(&q) else {
                 break;
             };
-            let next = self.scene.surface(&q, &next_hit);
             let next_mat = *self.scene.material_of(next_hit.geom);
             if let Some(le) = next_mat.emission {
                 let weight = match self.strategy {
@@ -136,7 +135,7 @@ impl<'a> PathTracer<'a> {
                 c += w * weight * le;
                 break;
             }
-            p = next;
+            p = self.scene.surface(&q, &next_hit);
             mat = next_mat;
             wo = -in_dir;
             bounce += 1;
@@ -201,16 +200,17 @@ impl<'a> PathTracer<'a> {
     }
 
     /// Chooses a light uniformly: the light, the probability of that choice, and two
-    /// more uniform numbers for the point on it. Draws the same three numbers whatever
-    /// which light is chosen, so random streams stay aligned. `None` without lights.
+    /// more uniform numbers for the point on it. Draws the same numbers whatever light is
+    /// chosen, so random streams stay aligned; with a single light the choice takes no
+    /// number. `None` without lights.
     fn pick_light(&self, sampler: &mut impl Sampler) -> Option<(&SphereLight, f32, Vec2)> {
         let lights = &self.scene.lights;
         if lights.is_empty() {
             return None;
         }
-        let pick = sampler.next_1d();
-        let u = sampler.next_2d();
         let n = lights.len();
+        let pick = if n > 1 { sampler.next_1d() } else { 0.0 };
+        let u = sampler.next_2d();
         Some((
             &lights[((pick * n as f32) as usize).min(n - 1)],
             1.0 / n as f32,
@@ -231,9 +231,8 @@ impl<'a> PathTracer<'a> {
 
     /// Shadow ray from `p` to the light point `l` through the backend's occlusion query.
     fn visible(&self, p: &SurfacePoint, l: Vec3, counts: &mut RayCounts) -> bool {
-        let origin = offset_ray_origin(p.p, p.ng);
         counts.shadow += 1;
-        let shadow = Ray::segment(origin, l - origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
+        let shadow = Ray::segment(p.origin, l - p.origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
         !self.accel.occluded(&shadow)
     }
 }

@@ -82,6 +82,9 @@ pub struct SurfacePoint {
     pub material: u32,
     /// Index into [`Scene::shapes`].
     pub geom: u32,
+    /// Where rays leaving the surface on the side of `ng` start:
+    /// [`crate::math::offset_ray_origin`] of `p`, computed once for every ray of the vertex.
+    pub origin: Vec3,
 }
 
 impl Scene {
@@ -147,6 +150,7 @@ impl Scene {
             p,
             ng,
             ns,
+            origin: crate::math::offset_ray_origin(p, ng),
             material: shape.material(),
             geom: hit.geom,
         }
