@@ -170,32 +170,37 @@ fn same_seed_same_file_other_seed_other_file() {
     let base = [
         "render", "--spp", "2", "--width", "24", "--height", "18", "--quiet",
     ];
-    let mut a = base.to_vec();
-    a.extend(["-o", "s0.exr", "--seed", "3"]);
-    let mut b = base.to_vec();
-    b.extend([
-        "-o",
-        "s1.exr",
-        "--seed",
-        "3",
-        "--threads",
-        "1",
-        "--backend",
-        "obvhs",
-    ]);
-    let mut c = base.to_vec();
-    c.extend(["-o", "s2.exr", "--seed", "4"]);
-    for args in [&a, &b, &c] {
+    let with = |extra: &[&'static str]| {
+        let mut v = base.to_vec();
+        v.extend_from_slice(extra);
+        v
+    };
+    let runs = [
+        with(&["-o", "s0.exr", "--seed", "3"]),
+        with(&["-o", "s1.exr", "--seed", "3", "--threads", "1"]),
+        with(&["-o", "s2.exr", "--seed", "3", "--backend", "obvhs"]),
+        with(&["-o", "s3.exr", "--seed", "4"]),
+    ];
+    for args in &runs {
         assert!(run(args, d.path()).status.success());
     }
+    let bytes = |n: &str| std::fs::read(d.path().join(n)).unwrap();
     let img = |n: &str| pathlight::film::read_image(&d.path().join(n)).unwrap();
-    let d01 = pathlight::film::rmse(&img("s0.exr"), &img("s1.exr"));
-    let d02 = pathlight::film::rmse(&img("s0.exr"), &img("s2.exr"));
+    // Another thread count: the same file, byte for byte.
     assert!(
-        d01 < 1e-4 * d02.max(1e-3),
-        "same seed differs: {d01} vs {d02}"
+        bytes("s0.exr") == bytes("s1.exr"),
+        "thread count changed the file"
     );
-    assert!(d02 > 0.0);
+    // Another backend: the same random numbers, but a last-bit difference in a hit can
+    // change a path (a throughput-roulette decision compares the path weight with a
+    // random number), so the images are close, not equal.
+    let d_backend = pathlight::film::rmse(&img("s0.exr"), &img("s2.exr"));
+    let d_seed = pathlight::film::rmse(&img("s0.exr"), &img("s3.exr"));
+    assert!(
+        d_backend < 1e-2 * d_seed,
+        "same seed, other backend differs: {d_backend} vs {d_seed} for another seed"
+    );
+    assert!(d_seed > 0.0);
 }
 
 #[test]
