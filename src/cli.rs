@@ -66,7 +66,8 @@ pub enum Command {
     },
     /// Measure the backends, the render and the scale series; print markdown tables.
     Bench(crate::bench::BenchArgs),
-    /// Compare the strategies' convergence: RMSE against a reference per spp, a plot.
+    /// Compare configurations (strategy × sampler × roulette): RMSE against a reference
+    /// per spp, efficiency, a plot.
     Converge(crate::converge::ConvergeArgs),
 }
 
