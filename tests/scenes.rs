@@ -372,3 +372,43 @@ fn missing_scene_file() {
         "{e}"
     );
 }
+
+#[test]
+fn a_fifo_as_mesh_or_scene_is_refused_without_reading() {
+    // Opening a FIFO for reading blocks until a writer comes: the loader must refuse it
+    // from its metadata. The load runs on a thread with a deadline so that a regression
+    // fails instead of hanging the suite.
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("m.obj");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .expect("mkfifo runs");
+    assert!(made.success());
+    let scene = dir.path().join("s.scn");
+    std::fs::write(
+        &scene,
+        "screen 40 30\ncamera 0 0 5 0.5\nmesh m.obj 0 0 0 1\n",
+    )
+    .unwrap();
+    for (path, want) in [
+        (
+            scene,
+            "s.scn:3: cannot read mesh file 'm.obj': not a regular file",
+        ),
+        (
+            fifo,
+            "m.obj:0: cannot read the scene file: not a regular file",
+        ),
+    ] {
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let _ = tx.send(load_scene(&path).map(|_| ()).map_err(|e| e.to_string()));
+        });
+        let got = rx
+            .recv_timeout(std::time::Duration::from_secs(10))
+            .expect("the loader blocked on a FIFO");
+        let msg = got.expect_err("a FIFO loaded");
+        assert!(msg.contains(want), "{msg}");
+    }
+}

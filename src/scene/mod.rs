@@ -21,7 +21,7 @@ pub use mesh::box_mesh;
 pub use scale::{scale_scene, write_scale_series};
 pub use scn::{LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, load_scene, parse_scene};
 pub use shape::{Cylinder, CylinderPart, Mesh, Shape, Sphere};
-pub use source::{DiskMeshes, MemoryMeshes, MeshSource};
+pub use source::{DiskMeshes, MAX_FILE_SIZE, MemoryMeshes, MeshSource, read_file_bounded};
 
 use crate::camera::Camera;
 use crate::material::Material;

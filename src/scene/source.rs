@@ -2,8 +2,43 @@
 
 use std::borrow::Cow;
 use std::collections::HashMap;
-use std::io;
+use std::io::{self, Read};
 use std::path::{Path, PathBuf};
+
+/// The largest scene or mesh file read, in bytes (4 GiB: above the 4M-triangle scale-series
+/// PLY, about 100 MB, by a wide margin). Larger files are refused before they are read.
+pub const MAX_FILE_SIZE: u64 = 4 << 30;
+
+/// Reads a whole file of at most `max` bytes. Anything that is not a regular file (a FIFO,
+/// a device such as `/dev/zero`, a directory) is refused without being read, so input can
+/// neither hang the loader nor exhaust memory; so is a file over `max`, and the read stops
+/// at `max` even if the file grows meanwhile.
+pub fn read_file_bounded(path: &Path, max: u64) -> io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    let too_big = |n: u64| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{n} bytes or more, over the limit of {max} bytes"),
+        )
+    };
+    if meta.len() > max {
+        return Err(too_big(meta.len()));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::fs::File::open(path)?
+        .take(max + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > max {
+        return Err(too_big(bytes.len() as u64));
+    }
+    Ok(bytes)
+}
 
 /// Resolves a mesh path (the scene folder joined with the name written in the `.scn`
 /// file) to the file's bytes.
@@ -18,7 +53,7 @@ pub struct DiskMeshes;
 
 impl MeshSource for DiskMeshes {
     fn read(&self, path: &Path) -> io::Result<Cow<'_, [u8]>> {
-        std::fs::read(path).map(Cow::Owned)
+        read_file_bounded(path, MAX_FILE_SIZE).map(Cow::Owned)
     }
 }
 
@@ -52,5 +87,27 @@ impl MeshSource for MemoryMeshes {
             .get(path)
             .map(|b| Cow::Borrowed(b.as_ref()))
             .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no such file"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounded_reads_refuse_devices_and_large_files() {
+        let err = read_file_bounded(Path::new("/dev/zero"), MAX_FILE_SIZE).unwrap_err();
+        assert_eq!(err.to_string(), "not a regular file");
+        let dir = tempfile::tempdir().unwrap();
+        let err = read_file_bounded(dir.path(), MAX_FILE_SIZE).unwrap_err();
+        assert_eq!(err.to_string(), "not a regular file");
+        let f = dir.path().join("ten.obj");
+        std::fs::write(&f, b"0123456789").unwrap();
+        assert_eq!(read_file_bounded(&f, 10).unwrap(), b"0123456789");
+        let err = read_file_bounded(&f, 9).unwrap_err();
+        assert!(
+            err.to_string().contains("over the limit of 9 bytes"),
+            "{err}"
+        );
     }
 }

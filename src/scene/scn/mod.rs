@@ -58,13 +58,14 @@ pub struct LoadedScene {
 /// Reads and parses a `.scn` file; mesh files are read from disk relative to its folder.
 pub fn load_scene(path: &Path) -> Result<LoadedScene, SceneError> {
     let name = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        SceneError::new(
-            &name,
-            0,
-            format!("cannot read the scene file: {e} (expected a readable .scn file)"),
-        )
-    })?;
+    let bytes = crate::scene::source::read_file_bounded(path, crate::scene::MAX_FILE_SIZE)
+        .map_err(|e| {
+            SceneError::new(
+                &name,
+                0,
+                format!("cannot read the scene file: {e} (expected a readable .scn file)"),
+            )
+        })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
             .iter()
