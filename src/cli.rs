@@ -49,6 +49,9 @@ pub enum Command {
     Check {
         /// The `.scn` file (the bundled test scene when omitted).
         scene: Option<PathBuf>,
+        /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
+        #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
+        max_file_size: u64,
     },
     /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
     /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
@@ -118,6 +121,9 @@ pub struct RenderArgs {
     /// Override the scene's image height.
     #[arg(long, value_parser = image_side)]
     pub height: Option<u32>,
+    /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
+    #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
+    pub max_file_size: u64,
     /// No progress bar and no summary.
     #[arg(short, long)]
     pub quiet: bool,
@@ -186,6 +192,7 @@ impl Default for RenderArgs {
             threads: None,
             width: None,
             height: None,
+            max_file_size: scene::MAX_FILE_SIZE,
             quiet: false,
             verbose: false,
         }
@@ -199,8 +206,11 @@ pub fn run(cli: Cli) -> Result<()> {
         .unwrap_or(Command::Render(RenderArgs::default()))
     {
         Command::Render(args) => run_render(&args),
-        Command::Check { scene } => {
-            let loaded = load(scene.as_deref())?;
+        Command::Check {
+            scene,
+            max_file_size,
+        } => {
+            let loaded = scene::load_or_bundled(scene.as_deref(), max_file_size)?;
             print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
             Ok(())
@@ -225,12 +235,34 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Loads a scene file, or the bundled test scene.
+/// Loads a scene file (files up to the default [`scene::MAX_FILE_SIZE`]), or the bundled
+/// test scene.
 pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
-    Ok(match path {
-        Some(p) => scene::load_scene(p)?,
-        None => scene::bundled_test_scene(),
-    })
+    Ok(scene::load_or_bundled(path, scene::MAX_FILE_SIZE)?)
+}
+
+/// `--max-file-size`: bytes, with an optional binary suffix K, M, G or T (e.g. `512M`).
+fn file_size(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (digits, shift) = match t.char_indices().last() {
+        Some((i, c)) if c.is_ascii_alphabetic() => {
+            let shift = match c.to_ascii_uppercase() {
+                'K' => 10,
+                'M' => 20,
+                'G' => 30,
+                'T' => 40,
+                _ => return Err(format!("'{s}': unknown unit '{c}' (expected K, M, G or T)")),
+            };
+            (&t[..i], shift)
+        }
+        _ => (t, 0),
+    };
+    let n: u64 = digits
+        .parse()
+        .map_err(|_| format!("'{s}' is not a size (expected bytes, e.g. 4096 or 512M)"))?;
+    n.checked_mul(1u64 << shift)
+        .filter(|&b| b > 0)
+        .ok_or_else(|| format!("'{s}' is not a positive size that fits in 64 bits"))
 }
 
 fn print_notes(loaded: &LoadedScene, verbose: bool) {
@@ -281,7 +313,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     for o in &outputs {
         film::check_output_path(o)?;
     }
-    let mut loaded = load(args.scene.as_deref())?;
+    let mut loaded = scene::load_or_bundled(args.scene.as_deref(), args.max_file_size)?;
     if !args.quiet {
         print_notes(&loaded, args.verbose);
     }

@@ -73,6 +73,11 @@ fn bad_flags_are_refused() {
             "--rr-depth applies to throughput roulette only",
         ),
         (&["render", "--rr-depth", "x"][..], "--rr-depth"),
+        (&["render", "--max-file-size", "4X"][..], "unknown unit 'X'"),
+        (
+            &["check", "--max-file-size", "0"][..],
+            "not a positive size",
+        ),
         (&["render", "--width", "0"][..], "--width"),
         (&["render", "--checkpoints", "8,x"][..], "--checkpoints"),
         (&["render", "-o", "image.jpg"][..], "image.jpg"),
@@ -87,6 +92,23 @@ fn bad_flags_are_refused() {
     }
     // Nothing was written by any of the refused runs.
     assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
+}
+
+#[test]
+fn files_over_max_file_size_are_refused_with_the_line() {
+    let d = tmpdir();
+    let scene = repo("scenes/testscene.scn");
+    let scene = scene.to_str().unwrap();
+    // The scene file (1.7 kB) passes at 8 KiB; its first mesh over that does not.
+    let out = run(&["check", scene, "--max-file-size", "8K"], d.path());
+    assert_one_line_error(
+        &out,
+        "testscene.scn:51: cannot read mesh file 'meshes/dwarf.obj': 178022 bytes or more, over the limit of 8192 bytes",
+    );
+    let out = run(&["check", scene, "--max-file-size", "1K"], d.path());
+    assert_one_line_error(&out, "cannot read the scene file");
+    let out = run(&["check", scene, "--max-file-size", "1M"], d.path());
+    assert!(out.status.success());
 }
 
 #[test]

@@ -224,7 +224,8 @@ pub fn execute(args: &ConvergeArgs) -> Result<Study> {
     if let Some(p) = &args.save_reference {
         film::check_output_path(p).context("--save-reference")?;
     }
-    let mut loaded = crate::cli::load(args.scene.as_deref())?;
+    let mut loaded =
+        crate::scene::load_or_bundled(args.scene.as_deref(), crate::scene::MAX_FILE_SIZE)?;
     if !args.quiet {
         for n in &loaded.notes {
             eprintln!("{n}");

@@ -19,9 +19,23 @@ pub use bundled::{analytic_scene, bundled_test_scene};
 pub use error::SceneError;
 pub use mesh::box_mesh;
 pub use scale::{scale_scene, write_scale_series};
-pub use scn::{LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, load_scene, parse_scene};
+pub use scn::{
+    LoadedScene, MAX_SCREEN_PIXELS, MAX_SCREEN_SIDE, load_scene, load_scene_limited, parse_scene,
+};
 pub use shape::{Cylinder, CylinderPart, Mesh, Shape, Sphere};
 pub use source::{DiskMeshes, MAX_FILE_SIZE, MemoryMeshes, MeshSource, read_file_bounded};
+
+/// Loads the `.scn` file at `path` (scene and mesh files of at most `max_file_size` bytes),
+/// or the bundled test scene when there is none.
+pub fn load_or_bundled(
+    path: Option<&std::path::Path>,
+    max_file_size: u64,
+) -> Result<LoadedScene, SceneError> {
+    Ok(match path {
+        Some(p) => load_scene_limited(p, max_file_size)?,
+        None => bundled_test_scene(),
+    })
+}
 
 use crate::camera::Camera;
 use crate::material::Material;

@@ -5,8 +5,9 @@ use std::collections::HashMap;
 use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 
-/// The largest scene or mesh file read, in bytes (4 GiB: above the 4M-triangle scale-series
-/// PLY, about 100 MB, by a wide margin). Larger files are refused before they are read.
+/// The largest scene or mesh file read by default, in bytes (4 GiB: above the 4M-triangle
+/// scale-series PLY, about 100 MB, by a wide margin; `--max-file-size` changes it). Larger
+/// files are refused before they are read.
 pub const MAX_FILE_SIZE: u64 = 4 << 30;
 
 /// Reads a whole file of at most `max` bytes. Anything that is not a regular file (a FIFO,
@@ -24,7 +25,7 @@ pub fn read_file_bounded(path: &Path, max: u64) -> io::Result<Vec<u8>> {
     let too_big = |n: u64| {
         io::Error::new(
             io::ErrorKind::InvalidData,
-            format!("{n} bytes or more, over the limit of {max} bytes"),
+            format!("{n} bytes or more, over the limit of {max} bytes (--max-file-size)"),
         )
     };
     if meta.len() > max {
@@ -47,13 +48,24 @@ pub trait MeshSource {
     fn read(&self, path: &Path) -> io::Result<Cow<'_, [u8]>>;
 }
 
-/// Reads mesh files from the file system.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct DiskMeshes;
+/// Reads mesh files from the file system, refusing files over `max_file_size` bytes.
+#[derive(Clone, Copy, Debug)]
+pub struct DiskMeshes {
+    /// The largest file read, in bytes.
+    pub max_file_size: u64,
+}
+
+impl Default for DiskMeshes {
+    fn default() -> Self {
+        DiskMeshes {
+            max_file_size: MAX_FILE_SIZE,
+        }
+    }
+}
 
 impl MeshSource for DiskMeshes {
     fn read(&self, path: &Path) -> io::Result<Cow<'_, [u8]>> {
-        read_file_bounded(path, MAX_FILE_SIZE).map(Cow::Owned)
+        read_file_bounded(path, self.max_file_size).map(Cow::Owned)
     }
 }
 

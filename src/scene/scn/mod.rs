@@ -56,16 +56,21 @@ pub struct LoadedScene {
 }
 
 /// Reads and parses a `.scn` file; mesh files are read from disk relative to its folder.
+/// Files over [`crate::scene::MAX_FILE_SIZE`] are refused.
 pub fn load_scene(path: &Path) -> Result<LoadedScene, SceneError> {
+    load_scene_limited(path, crate::scene::MAX_FILE_SIZE)
+}
+
+/// [`load_scene`] with another bound on the size of the scene file and of each mesh file.
+pub fn load_scene_limited(path: &Path, max_file_size: u64) -> Result<LoadedScene, SceneError> {
     let name = path.display().to_string();
-    let bytes = crate::scene::source::read_file_bounded(path, crate::scene::MAX_FILE_SIZE)
-        .map_err(|e| {
-            SceneError::new(
-                &name,
-                0,
-                format!("cannot read the scene file: {e} (expected a readable .scn file)"),
-            )
-        })?;
+    let bytes = crate::scene::source::read_file_bounded(path, max_file_size).map_err(|e| {
+        SceneError::new(
+            &name,
+            0,
+            format!("cannot read the scene file: {e} (expected a readable .scn file)"),
+        )
+    })?;
     let text = String::from_utf8(bytes).map_err(|e| {
         let line = 1 + e.as_bytes()[..e.utf8_error().valid_up_to()]
             .iter()
@@ -78,7 +83,7 @@ pub fn load_scene(path: &Path) -> Result<LoadedScene, SceneError> {
         )
     })?;
     let base = path.parent().unwrap_or(Path::new(""));
-    parse_scene(&name, &text, base, &DiskMeshes)
+    parse_scene(&name, &text, base, &DiskMeshes { max_file_size })
 }
 
 /// Parses scene text. `name` is used in messages, `base` is the folder mesh paths are
