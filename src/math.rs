@@ -42,15 +42,16 @@ impl Ray {
         self.origin + t * self.dir
     }
 
-    /// True when the ray can be traced: finite origin, finite non-zero direction and a
-    /// non-empty interval. Backends return "no hit" for any other ray.
+    /// True when the ray can be traced: finite origin, finite non-zero direction and an
+    /// interval with `0 ≤ tmin < tmax` (`tmin` finite, `tmax` may be +∞). Backends return
+    /// "no hit" for any other ray. (A negative `tmin` aborts Debian's Embree 3, which is
+    /// built with assertions, and would make the backends disagree.)
     #[inline]
     pub fn is_valid(&self) -> bool {
         self.origin.is_finite()
             && self.dir.is_finite()
             && self.dir.length_squared() > 0.0
-            && !self.tmin.is_nan()
-            && !self.tmax.is_nan()
+            && self.tmin >= 0.0
             && self.tmin < self.tmax
     }
 }

@@ -89,11 +89,25 @@ fn invalid_rays_miss_and_are_not_occluded() {
         Ray::segment(o, d, 5.0, 5.0),
         Ray::segment(o, d, nan, f32::INFINITY),
         Ray::segment(o, d, 0.0, nan),
+        // tmin must not be negative (Debian's Embree 3 asserts on it).
+        Ray::segment(o, d, -1.0, f32::INFINITY),
+        Ray::segment(o, d, -0.5, 20.0),
+        Ray::segment(o, d, f32::NEG_INFINITY, 20.0),
+        Ray::segment(o, d, -f32::MIN_POSITIVE, 20.0),
     ];
     for kind in BackendKind::ALL {
         let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
-        // The valid version of the ray does hit something.
+        // The valid version of the ray does hit something, at the boundary tmin = 0 too.
         assert!(accel.intersect(&Ray::new(o, d)).is_some(), "{kind}");
+        assert!(
+            accel.intersect(&Ray::segment(o, d, 0.0, 20.0)).is_some(),
+            "{kind}"
+        );
+        assert!(
+            accel.intersect(&Ray::segment(o, d, -0.0, 20.0)).is_some(),
+            "{kind}"
+        );
+        assert!(accel.occluded(&Ray::segment(o, d, 0.0, 20.0)), "{kind}");
         assert_never_hit(kind, accel.as_ref(), &rays, "invalid ray");
     }
 }
