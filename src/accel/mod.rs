@@ -35,8 +35,8 @@ pub enum AccelError {
 
 /// A ray-query backend over one scene.
 ///
-/// Rays that are not [`Ray::is_valid`] (NaN or zero direction, negative `tmin`, empty interval) miss and
-/// are never occluded.
+/// Rays that are not [`Ray::is_valid`] (NaN or zero direction, negative `tmin`, empty
+/// interval) miss and are never occluded.
 pub trait Accel: Send + Sync {
     /// Builds the backend over `scene.shapes` (geometry id = index in that list).
     fn build(scene: &Scene) -> Result<Self, AccelError>
