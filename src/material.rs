@@ -71,7 +71,8 @@ impl Material {
 /// A BRDF seen from the integrator. Directions are unit vectors pointing away from the
 /// surface; `n` is the unit shading normal.
 pub trait Brdf {
-    /// `f(wo, wi)` — the chapter's `Kd · EvalScattering(N, inDir)`.
+    /// `f(wo, wi)`, the BRDF itself, *without* the cosine: the chapter's
+    /// `Kd · EvalScattering(N, inDir)` (which includes `|N·inDir|`) divided by that cosine.
     fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3;
     /// Draws `wi` from (approximately) `f·cos`, given two uniform numbers — `SampleBRDF`.
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2) -> Vec3;

@@ -168,7 +168,18 @@ fn renders_outputs_and_checkpoints() {
     // diff of an image with itself: zero error.
     let out = run(&["diff", "a.exr", "a.exr"], d.path());
     assert!(out.status.success());
-    assert!(String::from_utf8_lossy(&out.stdout).contains("RMSE"));
+    let report = String::from_utf8_lossy(&out.stdout);
+    let field = |name: &str| {
+        report
+            .lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().last())
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or_else(|| panic!("no {name} in {report}"))
+    };
+    assert_eq!(field("RMSE"), 0.0, "{report}");
+    assert_eq!(field("max |A-B|"), 0.0, "{report}");
+    assert!(report.contains("differing pixels  0 "), "{report}");
     // check prints a summary.
     let out = run(
         &["check", repo("scenes/testscene.scn").to_str().unwrap()],

@@ -1,15 +1,16 @@
 //! The path loop. It reads like the chapter's snippets — `SampleBRDF`, `EvalScattering`,
-//! `pdfBrdf`, `SampleLight`, `PdfLight`, `GeometryFactor` — with two deliberate changes,
-//! both needed for an unbiased estimate:
+//! `pdfBrdf`, `SampleLight`, `PdfLight`, `GeometryFactor` — with one deliberate change,
+//! needed for an unbiased estimate, and one change of convention:
 //!
 //! 1. Next-event estimation happens at a surface *before* the Russian-roulette decision
 //!    of that surface's extension. (Placed inside the roulette loop, as in the chapter,
 //!    each explicit connection would run with probability 0.8 without being divided by
 //!    it, darkening direct light by 20 %.)
 //! 2. The explicit contribution is `W · f · Le / p` with `f` the BRDF *without* the
-//!    cosine: `p = PdfLight / GeometryFactor` already is a density per projected solid
-//!    angle (`GeometryFactor` carries both cosines), so multiplying by `cos θ` again would
-//!    count the cosine at `P` twice.
+//!    cosine and a two-cosine `GeometryFactor`, so that `p = PdfLight / GeometryFactor` is
+//!    a density per projected solid angle. The chapter's `GeometryFactor` is the one-cosine
+//!    change of variables from light area to direction, with which its `f = Kd ·
+//!    EvalScattering` (cosine included) is right: the same estimate, another convention.
 
 use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
