@@ -165,6 +165,21 @@ fn renders_outputs_and_checkpoints() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!((img.width, img.height), (40, 30), "{name}");
     }
+    // The checkpoint after 2 passes is, byte for byte, a 2-pass render with the same seed;
+    // the final image is not.
+    let out = run(
+        &[
+            "render", "--spp", "2", "--width", "40", "--height", "30", "-o", "b.exr",
+        ],
+        d.path(),
+    );
+    assert!(out.status.success());
+    let bytes = |n: &str| std::fs::read(d.path().join(n)).unwrap();
+    assert!(
+        bytes("a-2.exr") == bytes("b.exr"),
+        "checkpoint 2 differs from --spp 2"
+    );
+    assert!(bytes("a.exr") != bytes("b.exr"));
     // diff of an image with itself: zero error.
     let out = run(&["diff", "a.exr", "a.exr"], d.path());
     assert!(out.status.success());
