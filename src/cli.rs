@@ -235,12 +235,6 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Loads a scene file (files up to the default [`scene::MAX_FILE_SIZE`]), or the bundled
-/// test scene.
-pub fn load(path: Option<&Path>) -> Result<LoadedScene> {
-    Ok(scene::load_or_bundled(path, scene::MAX_FILE_SIZE)?)
-}
-
 /// `--max-file-size`: bytes, with an optional binary suffix K, M, G or T (e.g. `512M`).
 fn file_size(s: &str) -> Result<u64, String> {
     let t = s.trim();

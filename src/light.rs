@@ -64,10 +64,8 @@ impl Light for SphereLight {
         }
         let dc = dc2.sqrt();
         let wc = to_c / dc;
-        let sin2_max = r2 / dc2;
-        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-        // 1 − cosθ uniform in [0, 1 − cosθmax], written to stay accurate for small cones.
-        let one_minus_cos_max = sin2_max / (1.0 + cos_max);
+        // 1 − cosθ uniform in [0, 1 − cosθmax].
+        let one_minus_cos_max = one_minus_cos_max(r2, dc2);
         let one_minus_cos = u.x * one_minus_cos_max;
         let cos_t = 1.0 - one_minus_cos;
         let sin2_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0);
@@ -85,7 +83,7 @@ impl Light for SphereLight {
                 p: self.center + self.radius * n,
                 n,
             },
-            pdf: 1.0 / (2.0 * PI * one_minus_cos_max),
+            pdf: cone_pdf(one_minus_cos_max),
         })
     }
 
@@ -95,10 +93,23 @@ impl Light for SphereLight {
         if dc2 <= r2 {
             return 0.0;
         }
-        let sin2_max = r2 / dc2;
-        let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-        1.0 / (2.0 * PI * (sin2_max / (1.0 + cos_max)))
+        cone_pdf(one_minus_cos_max(r2, dc2))
     }
+}
+
+/// `1 − cosθmax` of the cone a sphere of squared radius `r2` subtends from squared
+/// distance `dc2 > r2`, written to stay accurate for small cones.
+#[inline]
+fn one_minus_cos_max(r2: f32, dc2: f32) -> f32 {
+    let sin2_max = r2 / dc2;
+    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
+    sin2_max / (1.0 + cos_max)
+}
+
+/// The uniform density over a cone of `1 − cosθmax` = `one_minus_cos_max`, per steradian.
+#[inline]
+fn cone_pdf(one_minus_cos_max: f32) -> f32 {
+    1.0 / (2.0 * PI * one_minus_cos_max)
 }
 
 /// `GeometryFactor(P, L) = |N_P·D · N_L·D| / |D|⁴` with `D = L − P`: the Jacobian

@@ -5,7 +5,7 @@
 
 use clap::Parser;
 use pathlight::accel::{self, BackendKind};
-use pathlight::cli::{self, Cli, Command};
+use pathlight::cli::{Cli, Command};
 use pathlight::converge::analysis::{self, efficiency};
 use pathlight::converge::{self, Config, ConvergeArgs, ReferenceSource, plot::PLOT_SIZE};
 use pathlight::film::{self, Film, Image};
@@ -25,7 +25,7 @@ const REF_HALF_SPP: u32 = 32 * N;
 
 /// Renders `passes` passes of `settings` on the test scene at W×H.
 fn render_mean(settings: &RenderSettings) -> Image {
-    let mut scene = cli::load(None).unwrap().scene;
+    let mut scene = pathlight::scene::bundled_test_scene().scene;
     scene.width = W;
     scene.height = H;
     let accel = accel::build(BackendKind::Embree, &scene).unwrap();

@@ -37,15 +37,11 @@ impl Config {
 
     /// `strategy` with the render defaults of [`RenderSettings::new`] for the rest.
     pub fn new(strategy: Strategy) -> Config {
-        Config::from_settings(&RenderSettings::new(strategy, None, 0))
-    }
-
-    /// The configuration of `settings`.
-    pub fn from_settings(settings: &RenderSettings) -> Config {
+        let defaults = RenderSettings::new(strategy, None, 0);
         Config {
-            strategy: settings.strategy,
-            sampler: settings.sampler,
-            roulette: settings.roulette,
+            strategy,
+            sampler: defaults.sampler,
+            roulette: defaults.roulette,
         }
     }
 

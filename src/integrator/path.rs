@@ -70,11 +70,6 @@ impl<'a> PathTracer<'a> {
         self.strategy
     }
 
-    /// The roulette this tracer uses.
-    pub fn roulette(&self) -> Roulette {
-        self.roulette
-    }
-
     /// One radiance sample along `ray`, drawing random numbers from `sampler`.
     pub fn radiance<S: Sampler>(&self, ray: &Ray, sampler: &mut S, counts: &mut RayCounts) -> Vec3 {
         counts.primary += 1;
