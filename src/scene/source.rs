@@ -121,5 +121,12 @@ mod tests {
             err.to_string().contains("over the limit of 9 bytes"),
             "{err}"
         );
+        // A file whose size is not known beforehand (procfs reports 0): the read itself
+        // stops at the bound.
+        let err = read_file_bounded(Path::new("/proc/self/status"), 16).unwrap_err();
+        assert!(
+            err.to_string().contains("over the limit of 16 bytes"),
+            "{err}"
+        );
     }
 }

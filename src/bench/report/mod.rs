@@ -326,3 +326,41 @@ impl Report<'_> {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::measure::{RenderTiming, Replay, Times};
+    use super::*;
+    use crate::integrator::RayCounts;
+
+    fn times(ms: u64) -> Times {
+        Times {
+            wall: Duration::from_millis(ms),
+            cpu: Some(Duration::from_millis(ms)),
+        }
+    }
+
+    #[test]
+    fn non_query_cost_is_render_minus_replay_per_ray() {
+        // 1e6 rays: a 300 ms render against 100 + 100 ms of replayed queries leaves
+        // 100 ms of other work, 100 ns per ray.
+        let render = RenderTiming {
+            passes: 1,
+            threads: 1,
+            rays: RayCounts {
+                primary: 200_000,
+                bounce: 300_000,
+                shadow: 500_000,
+            },
+            time: times(300),
+            work: None,
+        };
+        let raw = Replay {
+            closest_rays: 500_000,
+            occlusion_rays: 500_000,
+            closest: times(100),
+            occlusion: times(100),
+        };
+        assert!((non_query_ns(&render, &raw) - 100.0).abs() < 1e-6);
+    }
+}
