@@ -15,6 +15,7 @@ use crate::math::Vec3;
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 /// What to render.
@@ -28,7 +29,9 @@ pub struct RenderSettings {
     pub roulette: Roulette,
     /// First bounce of throughput roulette.
     pub rr_depth: u32,
-    /// The most passes to render; `None` means until the observer stops it.
+    /// The first pass to render (a shard or a resumed render starts later than 0).
+    pub first_pass: u32,
+    /// The pass to stop before (exclusive); `None` means until the observer stops it.
     pub max_passes: Option<u32>,
     /// Seed of every random stream.
     pub seed: u64,
@@ -42,16 +45,33 @@ impl RenderSettings {
             sampler: SamplerKind::default(),
             roulette: Roulette::default_for(strategy),
             rr_depth: THROUGHPUT_RR_START,
+            first_pass: 0,
             max_passes,
             seed,
         }
+    }
+
+    /// Every setting that changes the image, by name, for render state headers (the seed
+    /// and the pass range are recorded apart). `rr_depth` only when throughput roulette
+    /// uses it.
+    pub fn image_settings(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("integrator".into(), self.strategy.to_string());
+        m.insert("sampler".into(), self.sampler.to_string());
+        m.insert("roulette".into(), self.roulette.to_string());
+        if self.roulette == Roulette::Throughput {
+            m.insert("rr_depth".into(), self.rr_depth.to_string());
+        }
+        m.insert("materials".into(), "lambertian".into());
+        m.insert("layers".into(), "none".into());
+        m
     }
 }
 
 /// What the observer is told after each pass.
 #[derive(Clone, Copy, Debug)]
 pub struct PassReport {
-    /// Passes now in the film.
+    /// Passes now in the film (from this render and any it resumed).
     pub passes: u32,
     /// Wall time of this pass.
     pub pass_time: Duration,
@@ -87,30 +107,46 @@ pub struct RenderOutput {
     pub film: Film,
     /// Rays traced, by kind.
     pub rays: RayCounts,
-    /// Samples that came out NaN or infinite: dropped (each pixel's mean is over its
+    /// Samples of this render that came out NaN, infinite or too large: dropped (each pixel's mean is over its
     /// finite samples) and counted.
     pub dropped: u64,
     /// Total wall time.
     pub elapsed: Duration,
 }
 
-/// Renders `scene` through `accel` pass after pass until `settings.max_passes` or until
-/// the observer says stop.
+/// Renders `scene` through `accel` pass after pass, from `settings.first_pass` until
+/// `settings.max_passes` or until the observer says stop, into a new film.
 pub fn render(
     scene: &Scene,
     accel: &dyn Accel,
     settings: &RenderSettings,
     observer: &mut dyn PassObserver,
 ) -> RenderOutput {
+    let film = Film::new(scene.width as usize, scene.height as usize);
+    render_into(scene, accel, settings, film, observer)
+}
+
+/// [`render`] adding to `film`, which may already hold other passes (a resumed render):
+/// the passes rendered must not be in it yet.
+///
+/// # Panics
+/// If `film` is not the scene's size or already holds one of the passes (caller bugs).
+pub fn render_into(
+    scene: &Scene,
+    accel: &dyn Accel,
+    settings: &RenderSettings,
+    mut film: Film,
+    observer: &mut dyn PassObserver,
+) -> RenderOutput {
     let (w, h) = (scene.width as usize, scene.height as usize);
+    assert_eq!((film.width(), film.height()), (w, h), "film size");
     let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
         .with_rr_depth(settings.rr_depth);
-    let mut film = Film::new(w, h);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut rays = RayCounts::default();
     let mut dropped = 0u64;
     let start = Instant::now();
-    let mut pass = 0u32;
+    let mut pass = settings.first_pass;
     while settings.max_passes.is_none_or(|m| pass < m) {
         let t0 = Instant::now();
         let pass_rays = pass_buf
@@ -136,12 +172,12 @@ pub fn render(
                 a += b;
                 a
             });
-        let pass_dropped = film.add_pass(&pass_buf);
+        let pass_dropped = film.add_pass(pass, &pass_buf);
         pass += 1;
         rays += pass_rays;
         dropped += pass_dropped;
         let report = PassReport {
-            passes: pass,
+            passes: film.passes(),
             pass_time: t0.elapsed(),
             elapsed: start.elapsed(),
             rays: pass_rays,

@@ -92,7 +92,7 @@ pub fn read_image(path: &Path) -> Result<Image, FilmError> {
 }
 
 /// The directory that will hold `path` (`.` for a bare file name); it must exist.
-fn existing_parent(path: &Path) -> Result<PathBuf, FilmError> {
+pub(super) fn existing_parent(path: &Path) -> Result<PathBuf, FilmError> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
@@ -109,7 +109,7 @@ fn existing_parent(path: &Path) -> Result<PathBuf, FilmError> {
 
 /// A hidden temporary file in `dir`, readable by others once renamed (subject to the umask),
 /// unlike `NamedTempFile::new_in`'s owner-only default.
-fn temp_file_in(path: &Path, dir: &Path) -> Result<NamedTempFile, FilmError> {
+pub(super) fn temp_file_in(path: &Path, dir: &Path) -> Result<NamedTempFile, FilmError> {
     let mut builder = tempfile::Builder::new();
     builder.prefix(".pathlight-").suffix(".tmp");
     #[cfg(unix)]
@@ -127,12 +127,20 @@ fn temp_file_in(path: &Path, dir: &Path) -> Result<NamedTempFile, FilmError> {
 }
 
 fn write_exr(img: &Image, out: &mut BufWriter<&mut File>, path: &Path) -> Result<(), FilmError> {
-    use exr::prelude::{Image as ExrImage, SpecificChannels, Vec2, WritableImage};
+    use exr::prelude::{
+        Encoding, Image as ExrImage, LineOrder, SpecificChannels, Vec2, WritableImage,
+    };
+    // Blocks in increasing order: the parallel encoder would otherwise write them in the
+    // order they finish, so the same image could give different files.
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
     let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
         let [r, g, b] = img.data[y * img.width + x];
         (r, g, b)
     });
-    ExrImage::from_channels((img.width, img.height), channels)
+    ExrImage::from_encoded_channels((img.width, img.height), encoding, channels)
         .write()
         .to_buffered(out)
         .map_err(|source| FilmError::Exr {

@@ -116,7 +116,7 @@ fn film_bottom_row_is_last_row_of_file() {
             }
         })
         .collect();
-    film.add_pass(&pass);
+    film.add_pass(0, &pass);
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("film.png");
     write_image(&film.mean(), &path).expect("write");
@@ -267,73 +267,6 @@ fn block_means_tile_the_image() {
     assert_eq!(m[3], [8.5, 8.0, 1.0]);
 }
 
-/// The mean of many passes must not drift. With samples alternating between 0.1 and 1e4
-/// (fireflies) over 20 000 passes, the exact mean is (0.1 + 1e4) / 2 per pixel (as f32 inputs).
-#[test]
-fn f64_accumulation_keeps_the_mean_of_many_passes() {
-    let (w, h) = (3, 2);
-    let passes = 20_000u32;
-    let mut film = Film::new(w, h);
-    let mut f32_sum = 0.0f32;
-    let (lo, hi) = (0.1f32, 1.0e4f32);
-    for i in 0..passes {
-        let v = if i % 2 == 0 { lo } else { hi };
-        film.add_pass(&vec![Vec3::splat(v); w * h]);
-        f32_sum += v;
-    }
-    assert_eq!(film.passes(), passes);
-    let exact = (f64::from(lo) + f64::from(hi)) / 2.0;
-    let mean = film.mean();
-    for p in &mean.data {
-        for &c in p {
-            // Only the final rounding to f32 remains: half an ulp of ~5000 is ~2.4e-4.
-            assert!((f64::from(c) - exact).abs() <= 5e-4, "{c} vs {exact}");
-        }
-    }
-    // The same sum kept in f32 loses the small samples almost entirely.
-    let f32_mean = f64::from(f32_sum) / f64::from(passes);
-    assert!(
-        (f32_mean - exact).abs() > 1e-2,
-        "f32 mean {f32_mean} unexpectedly exact"
-    );
-}
-
-#[test]
-fn row_and_pass_apis_agree() {
-    let (w, h) = (7, 5);
-    let sample =
-        |x: usize, y: usize, pass: u32| Vec3::new(x as f32, y as f32 * 0.5, pass as f32 + 0.25);
-    let mut a = Film::new(w, h);
-    let mut b = Film::new(w, h);
-    let mut c = Film::new(w, h);
-    for pass in 0..3 {
-        let full: Vec<Vec3> = (0..w * h).map(|i| sample(i % w, i / w, pass)).collect();
-        a.add_pass(&full);
-        b.accumulate_pass(|y, row| {
-            for (x, v) in row.iter_mut().enumerate() {
-                *v = sample(x, y, pass);
-            }
-        });
-        c.rows_mut().for_each(|(y, row)| {
-            for (x, s) in row.iter_mut().enumerate() {
-                let v = sample(x, y, pass);
-                s[0] += f64::from(v.x);
-                s[1] += f64::from(v.y);
-                s[2] += f64::from(v.z);
-            }
-        });
-        c.commit_pass();
-    }
-    assert_eq!(a.passes(), 3);
-    assert_eq!(a.mean(), b.mean());
-    assert_eq!(a.mean(), c.mean());
-    // Film row y = 0 (bottom) is the image's last row; mean over passes 0, 1, 2 of z is 1.25.
-    let img = a.mean();
-    assert_eq!(img.get(4, h - 1), [4.0, 0.0, 1.25]);
-    assert_eq!(img.get(4, 0), [4.0, 2.0, 1.25]);
-    assert_eq!(Film::new(2, 2).mean(), Image::new(2, 2));
-}
-
 /// The renamed file gets the permissions an ordinary new file would (umask applied), not the
 /// owner-only mode of a default temporary file.
 #[cfg(unix)]
@@ -349,18 +282,18 @@ fn written_file_has_ordinary_permissions() {
     assert_eq!(mode(&path), mode(&plain));
 }
 
+/// The same image gives the same EXR bytes every time (the encoder's blocks are written
+/// in a fixed order), so merged and one-process renders can be compared as files.
 #[test]
-fn non_finite_samples_are_dropped_not_averaged() {
-    let mut film = Film::new(2, 1);
-    assert_eq!(film.add_pass(&[Vec3::splat(1.0), Vec3::splat(3.0)]), 0);
-    assert_eq!(film.add_pass(&[Vec3::splat(f32::NAN), Vec3::splat(5.0)]), 1);
-    assert_eq!(
-        film.add_pass(&[Vec3::splat(2.0), Vec3::new(f32::INFINITY, 0.0, 0.0)]),
-        1
-    );
-    assert_eq!(film.dropped(), 2);
-    let img = film.mean();
-    // Pixel 0: (1 + 2) / 2 passes that were finite; pixel 1: (3 + 5) / 2.
-    assert_eq!(img.get(0, 0), [1.5; 3]);
-    assert_eq!(img.get(1, 0), [4.0; 3]);
+fn exr_bytes_are_deterministic() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let img = test_image(300, 200); // 5 × 4 tiles of 64 × 64
+    let bytes: Vec<Vec<u8>> = (0..6)
+        .map(|i| {
+            let p = dir.path().join(format!("{i}.exr"));
+            write_image(&img, &p).expect("write");
+            std::fs::read(&p).expect("read")
+        })
+        .collect();
+    assert!(bytes.iter().all(|b| *b == bytes[0]));
 }

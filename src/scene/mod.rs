@@ -7,6 +7,7 @@
 
 mod bundled;
 mod error;
+mod hash;
 pub(crate) mod icosahedron;
 pub mod mesh;
 mod scale;

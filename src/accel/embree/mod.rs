@@ -39,6 +39,38 @@ use embree_sys as sys;
 /// the default MEDIUM it is.
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
 
+/// The Embree version this build is linked against (`MAJOR.MINOR.PATCH`).
+pub fn version() -> String {
+    format!(
+        "{}.{}.{}",
+        sys::RTC_VERSION_MAJOR,
+        sys::RTC_VERSION_MINOR,
+        sys::RTC_VERSION_PATCH
+    )
+}
+
+/// The CPU's instruction-set extensions among those Embree has kernels for (what an
+/// unpinned device chooses from), space-separated.
+pub fn cpu_features() -> String {
+    let mut f: Vec<&str> = Vec::new();
+    #[cfg(target_arch = "x86_64")]
+    {
+        macro_rules! probe {
+            ($($name:tt),*) => {
+                $(if std::arch::is_x86_feature_detected!($name) { f.push($name); })*
+            };
+        }
+        probe!(
+            "sse2", "sse4.2", "avx", "avx2", "fma", "avx512f", "avx512dq", "avx512cd", "avx512bw",
+            "avx512vl"
+        );
+    }
+    if f.is_empty() {
+        f.push(std::env::consts::ARCH);
+    }
+    f.join(" ")
+}
+
 /// Embree-backed ray queries over a committed scene.
 ///
 /// The value owns everything a query reads: the committed Embree scene, which owns its

@@ -1,0 +1,134 @@
+//! `pathlight merge`: states of one render's pass ranges → its image, bit for bit the image
+//! one process would have made.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+
+use super::report_dropped;
+use crate::film::{self, Film, PassSet, StateReader};
+
+/// Options of `pathlight merge`.
+#[derive(Args, Debug, Clone)]
+pub struct MergeArgs {
+    /// State files written by `pathlight render --state` (shards of one render).
+    #[arg(required = true, value_name = "STATE")]
+    pub states: Vec<PathBuf>,
+    /// Output image(s), format by extension: .exr, .png, .hdr. Repeatable.
+    #[arg(short, long = "output", value_name = "OUT")]
+    pub outputs: Vec<PathBuf>,
+    /// Also write the merged state (to resume or merge further).
+    #[arg(long, value_name = "FILE")]
+    pub state: Option<PathBuf>,
+    /// Write what there is when passes are missing (and say which).
+    #[arg(long)]
+    pub partial: bool,
+    /// Merge states from different backends, instruction sets or CPUs (their images agree
+    /// within noise, not bit for bit).
+    #[arg(long)]
+    pub force: bool,
+    /// Make dropped (NaN, infinite) samples an error.
+    #[arg(long)]
+    pub strict: bool,
+    /// No summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Runs `pathlight merge`: checks every header first, then streams the files one at a
+/// time into one film (the memory of one state), then writes.
+pub fn run(args: &MergeArgs) -> Result<()> {
+    if args.outputs.is_empty() && args.state.is_none() {
+        bail!("nothing to write: give -o OUT (an image) and/or --state FILE");
+    }
+    for o in &args.outputs {
+        film::check_output_path(o)?;
+    }
+    if let Some(s) = &args.state {
+        film::check_state_path(s)?;
+    }
+    // Pass 1: headers only. Every file must agree with the first and hold passes no other
+    // file holds.
+    let first = StateReader::open(&args.states[0])?;
+    let base = first.header().clone();
+    let mut all = PassSet::new();
+    let mut owner: Vec<(std::ops::Range<u32>, PathBuf)> = Vec::new();
+    for path in &args.states {
+        let r = StateReader::open(path)?;
+        let h = r.header();
+        if let Some((what, a, b)) = h.mismatch(&base, !args.force) {
+            bail!(
+                "{}: {what} is {a}, but {} has {b} (not a shard of the same render{})",
+                path.display(),
+                args.states[0].display(),
+                if args.force {
+                    ""
+                } else {
+                    "; --force merges across backends and CPUs"
+                }
+            );
+        }
+        for range in r.passes().ranges() {
+            if let Err(o) = all.insert(range.clone()) {
+                let other = owner
+                    .iter()
+                    .find(|(q, _)| q.start < o.end && o.start < q.end)
+                    .map_or_else(|| path.clone(), |(_, p)| p.clone());
+                bail!(
+                    "{}: passes {}..{} overlap passes {}..{} of {}",
+                    path.display(),
+                    range.start,
+                    range.end,
+                    o.start,
+                    o.end,
+                    other.display()
+                );
+            }
+            owner.push((range.clone(), path.clone()));
+        }
+    }
+    let missing = all.missing(base.total_passes);
+    if !missing.ranges().is_empty() && !args.partial {
+        bail!(
+            "passes {missing} of {} are missing (held: {all}); render them, or merge with --partial",
+            base.total_passes
+        );
+    }
+    // Pass 2: the data, one file at a time.
+    let mut film = Film::new(base.width as usize, base.height as usize);
+    for path in &args.states {
+        StateReader::open(path)?.add_into(&mut film)?;
+    }
+    let img = film.mean();
+    for o in &args.outputs {
+        film::write_image(&img, o)?;
+    }
+    if let Some(s) = &args.state {
+        let mut header = base.clone();
+        header.target = [0, base.total_passes];
+        header.outputs = args
+            .outputs
+            .iter()
+            .map(|o| o.display().to_string())
+            .collect();
+        film::write_state(&film, &header, s)?;
+    }
+    if !missing.ranges().is_empty() {
+        eprintln!(
+            "partial: passes {missing} of {} are missing; the image holds {} passes",
+            base.total_passes,
+            film.passes()
+        );
+    }
+    if !args.quiet {
+        eprintln!(
+            "merged {} states: {} of {} passes ({all}), {} dropped samples",
+            args.states.len(),
+            film.passes(),
+            base.total_passes,
+            film.dropped()
+        );
+    }
+    report_dropped(&film, args.strict)
+}

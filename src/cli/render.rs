@@ -1,0 +1,552 @@
+//! `pathlight render`: a whole render, a pass range or shard of one, or a resumed one.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::args::{file_size, image_side, positive};
+use super::plan::{ShardSpec, parse_pass_range, parse_shard, resolve_shard, shard_range};
+use super::{DEFAULT_SPP, print_notes, report_dropped};
+use crate::accel::{self, BackendKind};
+use crate::film::{self, Film, StateHeader, StateReader};
+use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::render::{self, Control, PassReport, RenderSettings};
+use crate::sampler::SamplerKind;
+use crate::scene;
+
+/// Options of `pathlight render`.
+#[derive(Args, Debug, Clone)]
+pub struct RenderArgs {
+    /// The `.scn` file; the bundled test scene when omitted (with --resume: the state's).
+    pub scene: Option<PathBuf>,
+    /// Output image(s), format by extension: .exr (linear), .png (sRGB), .hdr. Repeatable.
+    #[arg(short, long = "output", value_name = "OUT")]
+    pub outputs: Vec<PathBuf>,
+    /// Passes (samples per pixel) of the whole render. Default 256 when --time is not
+    /// given either.
+    #[arg(long, value_name = "N", value_parser = positive)]
+    pub spp: Option<u32>,
+    /// Stop after the pass that crosses this many seconds.
+    #[arg(long, value_name = "SECONDS")]
+    pub time: Option<f64>,
+    /// Also write the image (and the state) after these pass counts, as NAME-N.EXT beside
+    /// each output.
+    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
+    pub checkpoints: Vec<u32>,
+    /// How paths find light: mis (multiple importance sampling, the default), explicit
+    /// (the chapter's next-event estimation, 0.5/0.5) or implicit (BRDF sampling only).
+    #[arg(long, value_parser = parse_from_str::<Strategy>)]
+    pub integrator: Option<Strategy>,
+    /// The sample generator: sobol (Owen-scrambled Sobol points, the default) or
+    /// independent.
+    #[arg(long, value_parser = parse_from_str::<SamplerKind>)]
+    pub sampler: Option<SamplerKind>,
+    /// Russian roulette: throughput (pbrt's rule) or chapter (0.8 at every bounce).
+    /// Default: throughput for mis, chapter for implicit and explicit.
+    #[arg(long = "rr", value_name = "ROULETTE", value_parser = parse_from_str::<Roulette>)]
+    pub roulette: Option<Roulette>,
+    /// Throughput roulette: bounces that always continue before it starts (the first
+    /// visible surface is bounce 0). Default 2.
+    #[arg(long, value_name = "N")]
+    pub rr_depth: Option<u32>,
+    /// The ray-query backend: embree (the default), obvhs (or brute, the slow test
+    /// reference).
+    #[arg(long, value_parser = parse_from_str::<BackendKind>)]
+    pub backend: Option<BackendKind>,
+    /// Seed of the random streams (the same seed gives the same image). Default 0.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = positive)]
+    pub threads: Option<u32>,
+    /// Override the scene's image width (keeps the camera's vertical field of view).
+    #[arg(long, value_parser = image_side)]
+    pub width: Option<u32>,
+    /// Override the scene's image height.
+    #[arg(long, value_parser = image_side)]
+    pub height: Option<u32>,
+    /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
+    #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
+    pub max_file_size: u64,
+    /// Keep the render's exact state in FILE, for `pathlight merge` and `--resume`:
+    /// written at every checkpoint, every --state-every seconds and at exit.
+    #[arg(long, value_name = "FILE")]
+    pub state: Option<PathBuf>,
+    /// Also write the state every SECONDS while rendering.
+    #[arg(long, value_name = "SECONDS")]
+    pub state_every: Option<f64>,
+    /// Render only passes A..B (half-open) of the --spp passes (default B); needs --state.
+    #[arg(long, value_name = "A..B", value_parser = parse_pass_range, requires = "state", conflicts_with_all = ["shard", "resume"])]
+    pub passes: Option<Range<u32>>,
+    /// Render shard I of K (I from 0) of the --spp passes; `auto` takes I and K from a
+    /// Slurm job array or a Kubernetes Indexed Job. Needs --state.
+    #[arg(long, value_name = "I/K|auto", value_parser = parse_shard, requires = "state", conflicts_with = "resume")]
+    pub shard: Option<ShardSpec>,
+    /// With --shard auto in a Kubernetes Indexed Job: the number of shards.
+    #[arg(long, value_name = "K", value_parser = positive, requires = "shard")]
+    pub shard_count: Option<u32>,
+    /// Continue the render saved in STATE (its scene and settings); writes STATE again
+    /// unless --state names another file. With --spp, a whole render goes on to N passes.
+    #[arg(long, value_name = "STATE")]
+    pub resume: Option<PathBuf>,
+    /// Make dropped (NaN, infinite) samples an error: the image is still written, the
+    /// exit status is non-zero.
+    #[arg(long)]
+    pub strict: bool,
+    /// No progress bar and no summary.
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Also print the scene loader's minor remarks.
+    #[arg(short, long)]
+    pub verbose: bool,
+}
+
+impl Default for RenderArgs {
+    fn default() -> Self {
+        RenderArgs {
+            scene: None,
+            outputs: Vec::new(),
+            spp: None,
+            time: None,
+            checkpoints: Vec::new(),
+            integrator: None,
+            sampler: None,
+            roulette: None,
+            rr_depth: None,
+            backend: None,
+            seed: None,
+            threads: None,
+            width: None,
+            height: None,
+            max_file_size: scene::MAX_FILE_SIZE,
+            state: None,
+            state_every: None,
+            passes: None,
+            shard: None,
+            shard_count: None,
+            resume: None,
+            strict: false,
+            quiet: false,
+            verbose: false,
+        }
+    }
+}
+
+fn parse_from_str<T: FromStr<Err = String>>(s: &str) -> Result<T, String> {
+    s.parse()
+}
+
+/// A flag's value, the value saved in the state being resumed, or the default; a flag that
+/// contradicts the state is an error.
+fn pick<T>(
+    flag: &str,
+    given: Option<T>,
+    saved: Option<&str>,
+    default: impl FnOnce() -> T,
+) -> Result<T>
+where
+    T: FromStr + PartialEq + std::fmt::Display,
+    T::Err: std::fmt::Display,
+{
+    match saved {
+        None => Ok(given.unwrap_or_else(default)),
+        Some(s) => {
+            let saved: T = s
+                .parse()
+                .map_err(|e| anyhow::anyhow!("the state's {flag} setting: {e}"))?;
+            match given {
+                Some(g) if g != saved => bail!(
+                    "{flag} {g} differs from the resumed state's {saved} (a resumed render keeps its settings)"
+                ),
+                _ => Ok(saved),
+            }
+        }
+    }
+}
+
+/// What the state header says about the backend: its name and, for Embree, what may
+/// change its rounding (version, instruction set, CPU features).
+fn backend_info(kind: BackendKind) -> std::collections::BTreeMap<String, String> {
+    let mut m = std::collections::BTreeMap::new();
+    m.insert("backend".into(), kind.name().into());
+    if kind == BackendKind::Embree {
+        m.insert("embree".into(), accel::embree::version());
+        m.insert("isa".into(), "unpinned".into());
+        m.insert("cpu".into(), accel::embree::cpu_features());
+    }
+    m
+}
+
+/// Runs `pathlight render`.
+pub fn run(args: &RenderArgs) -> Result<()> {
+    for (flag, v) in [("--time", args.time), ("--state-every", args.state_every)] {
+        if let Some(t) = v
+            && !(t.is_finite() && t > 0.0)
+        {
+            bail!("{flag} must be a positive number of seconds, got {t}");
+        }
+    }
+    let resumed = match &args.resume {
+        Some(p) => Some(StateReader::open(p)?),
+        None => None,
+    };
+    let saved = resumed.as_ref().map(|r| r.header().clone());
+    let setting = |k: &str| {
+        saved
+            .as_ref()
+            .and_then(|h| h.settings.get(k).map(String::as_str))
+    };
+    let strategy = pick(
+        "--integrator",
+        args.integrator,
+        setting("integrator"),
+        || Strategy::Mis,
+    )?;
+    let sampler = pick(
+        "--sampler",
+        args.sampler,
+        setting("sampler"),
+        SamplerKind::default,
+    )?;
+    let roulette = pick("--rr", args.roulette, setting("roulette"), || {
+        Roulette::default_for(strategy)
+    })?;
+    if args.rr_depth.is_some() && roulette != Roulette::Throughput {
+        bail!(
+            "--rr-depth applies to throughput roulette only (this render uses {roulette} roulette)"
+        );
+    }
+    let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
+        THROUGHPUT_RR_START
+    })?;
+    let backend_kind = pick(
+        "--backend",
+        args.backend,
+        saved
+            .as_ref()
+            .and_then(|h| h.backend.get("backend").map(String::as_str)),
+        || BackendKind::Embree,
+    )?;
+    let seed_text = saved.as_ref().map(|h| h.seed.to_string());
+    let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
+
+    // The scene: the argument, or the one the resumed state names.
+    let scene_path = match (&args.scene, &saved) {
+        (Some(p), _) => Some(p.clone()),
+        (None, Some(h)) if h.scene != BUNDLED => Some(PathBuf::from(&h.scene)),
+        _ => None,
+    };
+    let mut loaded = scene::load_or_bundled(scene_path.as_deref(), args.max_file_size)?;
+    if !args.quiet {
+        print_notes(&loaded, args.verbose);
+    }
+    let scene = &mut loaded.scene;
+    let saved_w = saved.as_ref().map(|h| h.width.to_string());
+    let saved_h = saved.as_ref().map(|h| h.height.to_string());
+    scene.width = pick("--width", args.width, saved_w.as_deref(), || scene.width)?;
+    scene.height = pick("--height", args.height, saved_h.as_deref(), || scene.height)?;
+    let pixels = scene.width as u64 * scene.height as u64;
+    if pixels > scene::MAX_SCREEN_PIXELS {
+        bail!(
+            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 64 bytes per pixel)",
+            scene.width,
+            scene.height,
+            scene::MAX_SCREEN_PIXELS
+        );
+    }
+    let scene_hash = scene.content_hash();
+    if let (Some(h), Some(r)) = (&saved, &resumed)
+        && h.scene_hash != scene_hash
+    {
+        bail!(
+            "{}: the scene {} has changed since the state was written (its content hash differs)",
+            r.path().display(),
+            scene_name(scene_path.as_deref())
+        );
+    }
+
+    // Which passes: (first pass to render, target range, total) — target `None` while a
+    // --time-only render has no end.
+    let (film, first, target, total) = match resumed {
+        Some(r) => {
+            let h = r.header().clone();
+            let held = r.passes().ranges().to_vec();
+            let start = h.target[0];
+            let end_held = match held.as_slice() {
+                [] => start,
+                [one] if one.start == start => one.end,
+                _ => bail!(
+                    "{}: holds passes {} — not one range from the start of its target {}..{}; merge it instead",
+                    r.path().display(),
+                    r.passes(),
+                    h.target[0],
+                    h.target[1]
+                ),
+            };
+            let whole = h.target == [0, h.total_passes];
+            let (target, total) = match args.spp {
+                // A whole render resumed with only --time goes on until the time is up.
+                None if whole && args.time.is_some() => (None, 0),
+                None => (Some(h.target_range()), h.total_passes),
+                Some(n) if whole => {
+                    if n < end_held {
+                        bail!("--spp {n}: the state already holds {end_held} passes");
+                    }
+                    (Some(0..n), n)
+                }
+                Some(_) => bail!(
+                    "--spp changes the length of whole renders only; this state is passes {}..{} of {}",
+                    h.target[0],
+                    h.target[1],
+                    h.total_passes
+                ),
+            };
+            (r.into_film()?, end_held, target, total)
+        }
+        None => {
+            let film = Film::new(scene.width as usize, scene.height as usize);
+            if let Some(r) = &args.passes {
+                let total = args.spp.unwrap_or(r.end);
+                if r.end > total {
+                    bail!(
+                        "--passes {}..{} goes past the render's {total} passes (--spp)",
+                        r.start,
+                        r.end
+                    );
+                }
+                (film, r.start, Some(r.clone()), total)
+            } else if let Some(spec) = args.shard {
+                let total = args.spp.unwrap_or(DEFAULT_SPP);
+                let (i, k) = resolve_shard(spec, args.shard_count, |v| std::env::var(v).ok())?;
+                let r = shard_range(i, k, total)?;
+                (film, r.start, Some(r), total)
+            } else {
+                match (args.spp, args.time) {
+                    (Some(n), _) => (film, 0, Some(0..n), n),
+                    (None, Some(_)) => (film, 0, None, 0),
+                    (None, None) => (film, 0, Some(0..DEFAULT_SPP), DEFAULT_SPP),
+                }
+            }
+        }
+    };
+
+    let partial = args.passes.is_some() || args.shard.is_some();
+    let outputs: Vec<PathBuf> = if !args.outputs.is_empty() {
+        args.outputs.clone()
+    } else if let Some(h) = &saved {
+        h.outputs.iter().map(PathBuf::from).collect()
+    } else if partial {
+        Vec::new()
+    } else {
+        vec![
+            PathBuf::from("pathlight.exr"),
+            PathBuf::from("pathlight.png"),
+        ]
+    };
+    // Refuse a bad output before spending any time on the render.
+    for o in &outputs {
+        film::check_output_path(o)?;
+    }
+    let state_path = args.state.clone().or_else(|| args.resume.clone());
+    if args.state_every.is_some() && state_path.is_none() {
+        bail!("--state-every needs --state FILE (or --resume STATE)");
+    }
+    if let Some(p) = &state_path {
+        if args.resume.as_deref() != Some(p.as_path()) && p.exists() {
+            bail!(
+                "{}: already exists (continue that render with --resume {}, or remove the file)",
+                p.display(),
+                p.display()
+            );
+        }
+        film::check_state_path(p)?;
+    }
+
+    let settings = RenderSettings {
+        strategy,
+        sampler,
+        roulette,
+        rr_depth,
+        first_pass: first,
+        max_passes: target.as_ref().map(|t| t.end),
+        seed,
+    };
+    let mut header = StateHeader {
+        format_version: film::STATE_FORMAT_VERSION,
+        pathlight_version: env!("CARGO_PKG_VERSION").into(),
+        scene: scene_name(scene_path.as_deref()),
+        scene_hash,
+        width: scene.width,
+        height: scene.height,
+        seed,
+        total_passes: total,
+        target: target.as_ref().map_or([0, 0], |t| [t.start, t.end]),
+        passes: Vec::new(),
+        settings: settings.image_settings(),
+        backend: backend_info(backend_kind),
+        outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
+        dropped_pixels: 0,
+        first_dropped: None,
+        data_blake3: String::new(),
+    };
+    // A --time-only render's length is what it has rendered when the state is written.
+    let save = |film: &Film, header: &mut StateHeader| -> Result<()> {
+        let Some(p) = &state_path else { return Ok(()) };
+        if target.is_none() {
+            let n = film.passes().max(1);
+            header.total_passes = n;
+            header.target = [0, n];
+        }
+        film::write_state(film, header, p).context("writing the render state")
+    };
+
+    let pool = {
+        let mut b = rayon::ThreadPoolBuilder::new();
+        if let Some(n) = args.threads {
+            b = b.num_threads(n as usize);
+        }
+        b.build().context("cannot start the worker threads")?
+    };
+    let t_build = Instant::now();
+    let backend = accel::build(backend_kind, scene)?;
+    let build_time = t_build.elapsed();
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        // A second Ctrl-C ends the program at once; images and states are written
+        // atomically, so nothing half-written is left behind either way.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::SeqCst) {
+                std::process::exit(130);
+            }
+        });
+    }
+    let bar = progress_bar(args.quiet, target.as_ref().map(|t| t.end - t.start));
+    let budget = args.time.map(Duration::from_secs_f64);
+    let state_every = args.state_every.map(Duration::from_secs_f64);
+    let mut last_save = Instant::now();
+    let mut write_error: Option<anyhow::Error> = None;
+    let start_passes = film.passes();
+    let mut observer = |film: &Film, report: &PassReport| {
+        bar.set_position(u64::from(report.passes - start_passes));
+        let mrays = report.rays.total() as f64 / report.pass_time.as_secs_f64().max(1e-9) / 1e6;
+        bar.set_message(format!("{mrays:.1} Mray/s"));
+        let checkpoint = args.checkpoints.contains(&report.passes);
+        if checkpoint {
+            let img = film.mean();
+            for o in &outputs {
+                if let Err(e) = film::write_image(&img, &checkpoint_path(o, report.passes)) {
+                    write_error =
+                        Some(anyhow::Error::from(e).context("writing a checkpoint image"));
+                    return Control::Stop;
+                }
+            }
+        }
+        if checkpoint || state_every.is_some_and(|e| last_save.elapsed() >= e) {
+            if let Err(e) = save(film, &mut header) {
+                write_error = Some(e);
+                return Control::Stop;
+            }
+            last_save = Instant::now();
+        }
+        if interrupted.load(Ordering::SeqCst) || budget.is_some_and(|b| report.elapsed >= b) {
+            return Control::Stop;
+        }
+        Control::Continue
+    };
+    let out = pool
+        .install(|| render::render_into(scene, backend.as_ref(), &settings, film, &mut observer));
+    bar.finish_and_clear();
+    if let Some(e) = write_error {
+        // Keep what was rendered before reporting the failed write.
+        let _ = save(&out.film, &mut header);
+        return Err(e);
+    }
+    let img = out.film.mean();
+    for o in &outputs {
+        film::write_image(&img, o)?;
+    }
+    save(&out.film, &mut header)?;
+    let passes = out.film.passes();
+    if interrupted.load(Ordering::SeqCst) {
+        eprintln!("interrupted: the image holds {passes} passes");
+    }
+    if !args.quiet {
+        let names: Vec<String> = outputs
+            .iter()
+            .chain(&state_path)
+            .map(|o| o.display().to_string())
+            .collect();
+        let secs = out.elapsed.as_secs_f64();
+        let rays = &out.rays;
+        let rendered = match &target {
+            Some(t) if *t != (0..total) || first > t.start => format!(
+                "passes {first}..{} of {total} ({passes} in the film)",
+                first + (passes - start_passes)
+            ),
+            _ => format!("{passes} passes"),
+        };
+        eprintln!(
+            "{strategy} ({sampler} sampler, {roulette} roulette) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {} dropped samples → {}",
+            pool.current_num_threads(),
+            build_time.as_secs_f64(),
+            rays.primary,
+            rays.bounce,
+            rays.shadow,
+            rays.total() as f64 / secs.max(1e-9) / 1e6,
+            out.film.dropped(),
+            if names.is_empty() {
+                "nothing written".to_string()
+            } else {
+                names.join(", ")
+            }
+        );
+    }
+    report_dropped(&out.film, args.strict)
+}
+
+/// The scene as a state header names it.
+fn scene_name(path: Option<&Path>) -> String {
+    path.map_or_else(|| BUNDLED.to_string(), |p| p.display().to_string())
+}
+
+/// How a state names the bundled scene.
+const BUNDLED: &str = "bundled";
+
+fn progress_bar(quiet: bool, passes: Option<u32>) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let bar = match passes {
+        Some(n) => ProgressBar::new(u64::from(n)),
+        None => ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} pass {pos}/{len} [{wide_bar}] {elapsed}<{eta} {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// `NAME.EXT` → `NAME-N.EXT`.
+pub fn checkpoint_path(out: &Path, passes: u32) -> PathBuf {
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match out.extension() {
+        Some(ext) => format!("{stem}-{passes}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-{passes}"),
+    };
+    out.with_file_name(name)
+}

@@ -1,0 +1,219 @@
+//! The film's exactness: any grouping of passes gives the same bits.
+
+use super::*;
+use crate::film::{StateReader, write_state};
+use rand_core::Rng;
+
+/// Deterministic samples with a wide dynamic range: mostly 0..1, some fireflies up to
+/// 1e6, some tiny values, and a NaN now and then.
+fn sample(pixel: usize, pass: u32) -> Vec3 {
+    let mut rng = rand_pcg::Pcg32::new(pixel as u64 * 7919 + u64::from(pass), 0xda3e39cb94b95bdb);
+    let mut u = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+    let kind = u();
+    let scale = if kind < 0.02 {
+        1e6
+    } else if kind < 0.1 {
+        1e-9
+    } else {
+        1.0
+    };
+    if kind > 0.995 {
+        return Vec3::new(f32::NAN, 0.0, 0.0);
+    }
+    Vec3::new(u() * scale, u() * scale, u() * scale)
+}
+
+fn pass_samples(w: usize, h: usize, pass: u32) -> Vec<Vec3> {
+    (0..w * h).map(|i| sample(i, pass)).collect()
+}
+
+fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
+    let mut f = Film::new(w, h);
+    for p in passes {
+        f.add_pass(p, &pass_samples(w, h, p));
+    }
+    f
+}
+
+/// Writes each film as a state and merges the files in the given order.
+fn merged(films: &[Film], order: &[usize]) -> Film {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let header = test_header(films[0].width(), films[0].height());
+    let mut out = Film::new(films[0].width(), films[0].height());
+    for &i in order {
+        let path = dir.path().join(format!("s{i}.plstate"));
+        write_state(&films[i], &header, &path).expect("write state");
+        StateReader::open(&path)
+            .expect("open state")
+            .add_into(&mut out)
+            .expect("merge");
+    }
+    out
+}
+
+pub(crate) fn test_header(w: usize, h: usize) -> crate::film::StateHeader {
+    crate::film::StateHeader {
+        format_version: crate::film::STATE_FORMAT_VERSION,
+        pathlight_version: "test".into(),
+        scene: "test".into(),
+        scene_hash: "0".into(),
+        width: w as u32,
+        height: h as u32,
+        seed: 0,
+        total_passes: 64,
+        target: [0, 64],
+        passes: Vec::new(),
+        settings: Default::default(),
+        backend: Default::default(),
+        outputs: Vec::new(),
+        dropped_pixels: 0,
+        first_dropped: None,
+        data_blake3: String::new(),
+    }
+}
+
+fn assert_same_bits(a: &Film, b: &Film, what: &str) {
+    assert_eq!(a.sums(), b.sums(), "{what}: sums");
+    assert_eq!(a.dropped, b.dropped, "{what}: dropped samples");
+    assert_eq!(a.first_dropped, b.first_dropped, "{what}: first dropped");
+    assert_eq!(a.pass_set(), b.pass_set(), "{what}: passes");
+    let (ma, mb) = (a.mean(), b.mean());
+    let bits = |m: &Image| -> Vec<u32> { m.data.iter().flatten().map(|c| c.to_bits()).collect() };
+    assert_eq!(bits(&ma), bits(&mb), "{what}: image bits");
+}
+
+#[test]
+fn any_split_and_merge_order_gives_the_same_bits() {
+    let (w, h) = (9, 7);
+    let whole = film_of(w, h, 0..64);
+    assert!(whole.dropped() > 0, "the samples include NaNs");
+    // Passes added in reverse order, in one film.
+    assert_same_bits(&whole, &film_of(w, h, (0..64).rev()), "reversed");
+    for (split, order) in [
+        (std::iter::once(0..64).collect::<Vec<_>>(), vec![0]),
+        (vec![0..1, 1..64], vec![1, 0]),
+        (vec![0..13, 13..30, 30..64], vec![2, 0, 1]),
+        (vec![0..13, 13..30, 30..64], vec![0, 1, 2]),
+    ] {
+        let films: Vec<Film> = split.iter().map(|r| film_of(w, h, r.clone())).collect();
+        assert_same_bits(
+            &whole,
+            &merged(&films, &order),
+            &format!("{split:?} in order {order:?}"),
+        );
+    }
+}
+
+/// The same sums in f64, as the film kept them before, do depend on the order: the
+/// fixed-point scheme is what makes the test above pass (not the samples being easy).
+#[test]
+fn f64_sums_of_the_same_samples_depend_on_the_order() {
+    let (w, h) = (9, 7);
+    let sum = |order: &mut dyn Iterator<Item = u32>| -> Vec<f64> {
+        let mut s = vec![0.0f64; w * h];
+        for p in order {
+            for (i, v) in pass_samples(w, h, p).iter().enumerate() {
+                if v.is_finite() {
+                    s[i] += f64::from(v.x);
+                }
+            }
+        }
+        s
+    };
+    assert_ne!(sum(&mut (0..64)), sum(&mut (0..64).rev()));
+}
+
+#[test]
+fn mean_of_many_passes_is_exact() {
+    // Alternating 0.1 and 1e4 (fireflies) over 20 000 passes: the mean is (0.1 + 1e4) / 2
+    // of the f32 inputs; only the final rounding to f32 remains.
+    let mut film = Film::new(3, 2);
+    let (lo, hi) = (0.1f32, 1.0e4f32);
+    for i in 0..20_000u32 {
+        let v = if i % 2 == 0 { lo } else { hi };
+        film.add_pass(i, &[Vec3::splat(v); 6]);
+    }
+    let exact = ((f64::from(lo) + f64::from(hi)) / 2.0) as f32;
+    for p in &film.mean().data {
+        for &c in p {
+            assert!((c - exact).abs() <= exact * f32::EPSILON, "{c} vs {exact}");
+        }
+    }
+}
+
+#[test]
+fn bad_samples_are_dropped_and_located() {
+    let mut film = Film::new(2, 2);
+    let big = MAX_SAMPLE;
+    let below = f32::from_bits(MAX_SAMPLE.to_bits() - 1);
+    assert_eq!(film.add_pass(5, &[Vec3::splat(1.0); 4]), 0);
+    assert_eq!(
+        film.add_pass(
+            3,
+            &[
+                Vec3::ONE,
+                Vec3::new(0.0, big, 0.0),
+                Vec3::ONE,
+                Vec3::splat(below)
+            ]
+        ),
+        1
+    );
+    assert_eq!(
+        film.add_pass(
+            9,
+            &[
+                Vec3::splat(f32::NAN),
+                Vec3::ONE,
+                Vec3::new(0.0, 0.0, f32::NEG_INFINITY),
+                Vec3::ONE
+            ]
+        ),
+        2
+    );
+    assert_eq!(film.dropped(), 3);
+    // Lowest pass first: pass 3, pixel 1 = column 1 of film row 0, the picture's bottom row.
+    assert_eq!(film.first_dropped(), Some((1, 1, 3)));
+    let img = film.mean();
+    // Bottom row (image row 1): pixel 0 has 2 of 3 samples, pixel 1 has 2 of 3.
+    assert_eq!(img.get(0, 1), [1.0; 3]);
+    assert_eq!(img.get(1, 1), [1.0; 3]);
+    // Top row: pixel 3 holds the largest sample kept.
+    let kept = ((2.0 + f64::from(below)) / 3.0) as f32;
+    assert_eq!(img.get(1, 0), [kept; 3]);
+}
+
+#[test]
+fn pass_sets_join_and_refuse_overlaps() {
+    let mut s = PassSet::new();
+    s.insert(10..20).unwrap();
+    s.insert(0..5).unwrap();
+    s.insert(5..10).unwrap();
+    assert_eq!(
+        s.ranges().to_vec(),
+        std::iter::once(0..20).collect::<Vec<_>>()
+    );
+    assert_eq!(s.insert(19..25), Err(0..20));
+    s.insert(30..40).unwrap();
+    assert_eq!(s.count(), 30);
+    assert_eq!(s.to_string(), "0..20, 30..40");
+    assert_eq!(s.missing(64).to_string(), "20..30, 40..64");
+    assert_eq!(s.missing(35).to_string(), "20..30");
+    assert!(s.contains(39) && !s.contains(40));
+}
+
+#[test]
+fn merging_overflowing_sums_is_an_error() {
+    let p = PixelSums {
+        rgb: [i128::MAX - 5, 0, 0],
+        y2: 0,
+    };
+    let one = PixelSums {
+        rgb: [6, 0, 0],
+        y2: 0,
+    };
+    assert_eq!(p.checked_add(&one), None);
+    assert_eq!(p.checked_add(&PixelSums::default()), Some(p));
+    let b = p.to_le_bytes();
+    assert_eq!(PixelSums::from_le_bytes(&b), p);
+}
