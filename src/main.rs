@@ -10,12 +10,24 @@ fn main() {
         }
         Err(e) if e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => e.exit(),
         Err(e) => {
-            // One line: clap's first line names the flag and what was wrong.
+            // One line: clap's message up to its usage hint (a missing argument is named
+            // on the line after the first), joined.
             let text = e.to_string();
-            eprintln!(
-                "{}",
-                text.lines().next().unwrap_or("error: invalid arguments")
-            );
+            let msg: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.starts_with("Usage:"))
+                .map(str::trim)
+                .filter(|l| {
+                    !l.is_empty()
+                        && !l.starts_with("tip:")
+                        && !l.starts_with("For more information")
+                })
+                .collect();
+            if msg.is_empty() {
+                eprintln!("error: invalid arguments");
+            } else {
+                eprintln!("{}", msg.join(" "));
+            }
             std::process::exit(2);
         }
     };

@@ -1,0 +1,549 @@
+//! Scale-out and resume from the command line: any split of the passes, merged in any
+//! order, any thread count, a render stopped by Ctrl-C or `kill -9` and resumed — all give
+//! the image one process makes, byte for byte. Bad state files and bad merges get one line
+//! and write nothing.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn pathlight() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_pathlight"))
+}
+
+fn run(args: &[&str], cwd: &Path) -> Output {
+    pathlight()
+        .args(args)
+        .current_dir(cwd)
+        .stdin(Stdio::null())
+        .output()
+        .expect("pathlight runs")
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let out = run(args, cwd);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "pathlight {args:?} failed: {err}");
+    err
+}
+
+/// Fails with one line naming `needle`, and writes no file whose name starts with `out`.
+fn fails(args: &[&str], cwd: &Path, needle: &str) {
+    let before = files(cwd);
+    let out = run(args, cwd);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "pathlight {args:?} succeeded");
+    assert!(
+        err.contains(needle),
+        "pathlight {args:?}: {err:?} lacks {needle:?}"
+    );
+    assert_eq!(err.trim().lines().count(), 1, "not one line: {err:?}");
+    assert_eq!(files(cwd), before, "pathlight {args:?} wrote files");
+}
+
+fn files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn bytes(p: PathBuf) -> Vec<u8> {
+    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+const SMALL: [&str; 6] = ["--width", "40", "--height", "30", "--spp", "64"];
+
+fn render(dir: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["render", "-q"];
+    args.extend(SMALL);
+    args.extend(extra);
+    ok(&args, dir)
+}
+
+#[test]
+fn any_split_thread_count_and_merge_order_gives_the_same_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    render(dir, &["--threads", "2", "-o", "one.exr"]);
+    let one = bytes(dir.join("one.exr"));
+    for t in ["1", "4"] {
+        render(dir, &["--threads", t, "-o", "t.exr"]);
+        assert!(bytes(dir.join("t.exr")) == one, "{t} threads");
+    }
+    for split in [&[0, 64][..], &[0, 1, 64], &[0, 13, 30, 64]] {
+        let mut states = Vec::new();
+        for w in split.windows(2) {
+            let name = format!("p{}-{}.plstate", w[0], w[1]);
+            let range = format!("{}..{}", w[0], w[1]);
+            render(
+                dir,
+                &["--threads", "1", "--passes", &range, "--state", &name],
+            );
+            states.push(name);
+        }
+        for reversed in [false, true] {
+            if reversed {
+                states.reverse();
+            }
+            let mut args = vec!["merge", "-q", "-o", "m.exr"];
+            args.extend(states.iter().map(String::as_str));
+            ok(&args, dir);
+            assert!(
+                bytes(dir.join("m.exr")) == one,
+                "split {split:?}, reversed {reversed}"
+            );
+        }
+        for s in &states {
+            std::fs::remove_file(dir.join(s)).unwrap();
+        }
+    }
+    // --shard I/K tiles the passes the same way.
+    for i in 0..4 {
+        render(
+            dir,
+            &[
+                "--shard",
+                &format!("{i}/4"),
+                "--state",
+                &format!("s{i}.plstate"),
+            ],
+        );
+    }
+    ok(
+        &[
+            "merge",
+            "-q",
+            "s2.plstate",
+            "s0.plstate",
+            "s3.plstate",
+            "s1.plstate",
+            "-o",
+            "m.exr",
+            "--state",
+            "all.plstate",
+        ],
+        dir,
+    );
+    assert!(bytes(dir.join("m.exr")) == one, "4 shards");
+    // The merged state is a whole render: it merges and resumes like one.
+    ok(&["merge", "-q", "all.plstate", "-o", "again.exr"], dir);
+    assert!(bytes(dir.join("again.exr")) == one);
+}
+
+#[test]
+fn shard_auto_reads_the_job_array() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    render(dir, &["--shard", "1/4", "--state", "fixed.plstate"]);
+    let mut args = vec!["render", "-q", "--shard", "auto", "--state", "auto.plstate"];
+    args.extend(SMALL);
+    let status = pathlight()
+        .args(&args)
+        .current_dir(dir)
+        .env("SLURM_ARRAY_TASK_ID", "11")
+        .env("SLURM_ARRAY_TASK_MIN", "10")
+        .env("SLURM_ARRAY_TASK_COUNT", "4")
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let header = |p: &str| {
+        pathlight::film::StateReader::open(&dir.join(p))
+            .unwrap()
+            .header()
+            .clone()
+    };
+    assert_eq!(header("auto.plstate").passes, vec![[16, 32]]);
+    assert_eq!(header("fixed.plstate").passes, vec![[16, 32]]);
+    fails(
+        &["render", "--shard", "auto", "--state", "x.plstate"],
+        dir,
+        "neither SLURM_ARRAY_TASK_ID",
+    );
+}
+
+#[test]
+fn bad_merges_name_the_problem_and_write_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    for i in 0..4 {
+        render(
+            dir,
+            &[
+                "--shard",
+                &format!("{i}/4"),
+                "--state",
+                &format!("s{i}.plstate"),
+            ],
+        );
+    }
+    fails(
+        &["merge", "s0.plstate", "s2.plstate", "-o", "out.exr"],
+        dir,
+        "passes 16..32, 48..64 of 64 are missing",
+    );
+    fails(
+        &["merge", "s0.plstate", "s0.plstate", "-o", "out.exr"],
+        dir,
+        "overlap",
+    );
+    render(
+        dir,
+        &["--shard", "1/4", "--state", "seed.plstate", "--seed", "9"],
+    );
+    fails(
+        &["merge", "s0.plstate", "seed.plstate", "-o", "out.exr"],
+        dir,
+        "seed is 9",
+    );
+    render(
+        dir,
+        &[
+            "--shard",
+            "1/4",
+            "--state",
+            "mis.plstate",
+            "--integrator",
+            "explicit",
+        ],
+    );
+    fails(
+        &["merge", "s0.plstate", "mis.plstate", "-o", "out.exr"],
+        dir,
+        "integrator is explicit",
+    );
+    render(
+        dir,
+        &[
+            "--shard",
+            "1/4",
+            "--state",
+            "obvhs.plstate",
+            "--backend",
+            "obvhs",
+        ],
+    );
+    fails(
+        &["merge", "s0.plstate", "obvhs.plstate", "-o", "out.exr"],
+        dir,
+        "backend is obvhs",
+    );
+    let s3 = bytes(dir.join("s3.plstate"));
+    std::fs::write(dir.join("cut.plstate"), &s3[..s3.len() / 2]).unwrap();
+    fails(
+        &[
+            "merge",
+            "s0.plstate",
+            "s1.plstate",
+            "s2.plstate",
+            "cut.plstate",
+            "-o",
+            "out.exr",
+        ],
+        dir,
+        "cut.plstate: ",
+    );
+    let mut flipped = s3.clone();
+    let n = flipped.len();
+    flipped[n - 100] ^= 4;
+    std::fs::write(dir.join("flip.plstate"), &flipped).unwrap();
+    fails(
+        &[
+            "merge",
+            "s0.plstate",
+            "s1.plstate",
+            "s2.plstate",
+            "flip.plstate",
+            "-o",
+            "out.exr",
+        ],
+        dir,
+        "flip.plstate: damaged data: checksum mismatch",
+    );
+    std::fs::write(dir.join("img.plstate"), b"not a state").unwrap();
+    fails(
+        &["merge", "img.plstate", "-o", "out.exr"],
+        dir,
+        "img.plstate: not a pathlight render state",
+    );
+    // --partial writes what there is and says what is missing; --force merges backends.
+    let err = ok(
+        &[
+            "merge",
+            "s0.plstate",
+            "s2.plstate",
+            "-o",
+            "part.exr",
+            "--partial",
+        ],
+        dir,
+    );
+    assert!(
+        err.contains("partial: passes 16..32, 48..64 of 64 are missing"),
+        "{err}"
+    );
+    ok(
+        &[
+            "merge",
+            "-q",
+            "s0.plstate",
+            "obvhs.plstate",
+            "-o",
+            "forced.exr",
+            "--force",
+            "--partial",
+        ],
+        dir,
+    );
+    // Re-running a shard completes the image.
+    ok(
+        &[
+            "merge",
+            "-q",
+            "s0.plstate",
+            "s1.plstate",
+            "s2.plstate",
+            "s3.plstate",
+            "-o",
+            "all.exr",
+        ],
+        dir,
+    );
+}
+
+#[test]
+fn state_flags_are_checked_before_rendering() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    fails(&["render", "--passes", "0..4"], dir, "--state");
+    fails(
+        &["render", "--passes", "4..4", "--state", "a"],
+        dir,
+        "not a pass range",
+    );
+    fails(
+        &["render", "--passes", "0..70", "--spp", "64", "--state", "a"],
+        dir,
+        "goes past the render's 64 passes",
+    );
+    fails(
+        &["render", "--shard", "4/4", "--state", "a"],
+        dir,
+        "not a shard",
+    );
+    fails(
+        &["render", "--spp", "3", "--shard", "0/4", "--state", "a"],
+        dir,
+        "every shard needs at least one pass",
+    );
+    fails(
+        &["render", "--state-every", "1"],
+        dir,
+        "--state-every needs --state",
+    );
+    fails(&["render", "--resume", "none.plstate"], dir, "none.plstate");
+    render(dir, &["--state", "a.plstate"]);
+    fails(
+        &["render", "--state", "a.plstate"],
+        dir,
+        "a.plstate: already exists",
+    );
+    fails(
+        &["render", "--resume", "a.plstate", "--seed", "3"],
+        dir,
+        "--seed 3 differs from the resumed state's 0",
+    );
+    fails(
+        &["render", "--resume", "a.plstate", "--spp", "10"],
+        dir,
+        "already holds 64 passes",
+    );
+    render(dir, &["--shard", "0/4", "--state", "s.plstate"]);
+    fails(
+        &["render", "--resume", "s.plstate", "--spp", "100"],
+        dir,
+        "--spp changes the length of whole renders only",
+    );
+}
+
+/// Waits (bounded) until `path` exists, i.e. the render has written its first state.
+fn wait_for(path: &Path, child: &mut Child) {
+    let t0 = Instant::now();
+    while !path.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the render ended before writing its state"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no state after 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn start(dir: &Path, state: &str) -> Child {
+    pathlight()
+        .args([
+            "render", "-q", "--width", "48", "--height", "36", "--spp", "400",
+        ])
+        .args([
+            "--state",
+            state,
+            "--state-every",
+            "0.05",
+            "-o",
+            "stopped.exr",
+        ])
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+#[test]
+fn a_stopped_render_resumes_to_the_same_bytes() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    ok(
+        &[
+            "render",
+            "-q",
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--spp",
+            "400",
+            "-o",
+            "whole.exr",
+        ],
+        dir,
+    );
+    let whole = bytes(dir.join("whole.exr"));
+    for signal in ["-INT", "-KILL"] {
+        let state = format!("r{signal}.plstate");
+        let mut child = start(dir, &state);
+        wait_for(&dir.join(&state), &mut child);
+        assert!(
+            Command::new("kill")
+                .args([signal, &child.id().to_string()])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let status = child.wait().unwrap();
+        let held = pathlight::film::StateReader::open(&dir.join(&state))
+            .unwrap()
+            .header()
+            .passes
+            .clone();
+        assert!(
+            held.len() == 1 && held[0][0] == 0 && held[0][1] < 400,
+            "{signal}: {held:?}, {status}"
+        );
+        ok(
+            &["render", "-q", "--resume", &state, "-o", "resumed.exr"],
+            dir,
+        );
+        assert!(
+            bytes(dir.join("resumed.exr")) == whole,
+            "{signal}: resumed image differs"
+        );
+    }
+    // A finished 64-pass render goes on to 400 passes, in two steps.
+    ok(
+        &[
+            "render",
+            "-q",
+            "--width",
+            "48",
+            "--height",
+            "36",
+            "--spp",
+            "64",
+            "--state",
+            "g.plstate",
+        ],
+        dir,
+    );
+    ok(
+        &["render", "-q", "--resume", "g.plstate", "--spp", "100"],
+        dir,
+    );
+    ok(
+        &[
+            "render",
+            "-q",
+            "--resume",
+            "g.plstate",
+            "--spp",
+            "400",
+            "-o",
+            "grown.exr",
+        ],
+        dir,
+    );
+    assert!(
+        bytes(dir.join("grown.exr")) == whole,
+        "64 + 36 + 300 passes differ"
+    );
+}
+
+#[test]
+fn dropped_samples_are_loud_even_when_quiet() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    // A light so bright that what it lights is above the film's largest sample (2^55).
+    std::fs::write(
+        dir.join("bright.scn"),
+        "screen 8 8\ncamera 0 0 1.5 0.01\nbrdf 0.5 0.5 0.5 0 0 0 1\nbox -400 -400 -1 800 800 1\nlight 1e19 1e19 1e19\nsphere 0 0 4 1\n",
+    )
+    .unwrap();
+    let err = ok(
+        &["render", "bright.scn", "-q", "--spp", "2", "-o", "b.exr"],
+        dir,
+    );
+    assert!(
+        err.starts_with("warning: ") && err.contains("were dropped") && err.contains("in pass 0"),
+        "{err}"
+    );
+    std::fs::remove_file(dir.join("b.exr")).unwrap();
+    let out = run(
+        &[
+            "render",
+            "bright.scn",
+            "-q",
+            "--spp",
+            "2",
+            "-o",
+            "b.exr",
+            "--strict",
+        ],
+        dir,
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("(--strict)"));
+    assert!(
+        dir.join("b.exr").exists(),
+        "--strict still writes the image"
+    );
+    // The analytic scene at its own brightness drops nothing and says nothing.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/analytic.scn");
+    let err = ok(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "-q",
+            "--spp",
+            "2",
+            "-o",
+            "a.exr",
+            "--strict",
+        ],
+        dir,
+    );
+    assert!(err.is_empty(), "{err}");
+}
