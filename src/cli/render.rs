@@ -261,7 +261,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             scene::MAX_SCREEN_PIXELS
         );
     }
-    let scene_hash = scene.content_hash();
+    let state_path = args.state.clone().or_else(|| args.resume.clone());
+    // Hashing a large mesh takes a moment: only for renders that keep a state.
+    let scene_hash = if state_path.is_some() {
+        scene.content_hash()
+    } else {
+        String::new()
+    };
     if let (Some(h), Some(r)) = (&saved, &resumed)
         && h.scene_hash != scene_hash
     {
@@ -354,7 +360,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     for o in &outputs {
         film::check_output_path(o)?;
     }
-    let state_path = args.state.clone().or_else(|| args.resume.clone());
     if args.state_every.is_some() && state_path.is_none() {
         bail!("--state-every needs --state FILE (or --resume STATE)");
     }

@@ -44,6 +44,35 @@ pub const MAX_MOMENT_LUMINANCE: f64 = (1u64 << 27) as f64;
 
 const SCALE: f64 = (1u64 << FRACTION_BITS) as f64;
 
+/// `round(v · 2^40)` (ties to even) of a finite `|v| < 2^55`, from the bits of `v`: the
+/// same integer as `(f64::from(v) * 2^40).round_ties_even() as i128`, without the slow
+/// float-to-i128 conversion.
+#[inline]
+fn to_fixed(v: f32) -> i128 {
+    let bits = v.to_bits();
+    let exp = ((bits >> 23) & 0xff) as i32;
+    let frac = bits & 0x7f_ffff;
+    // Subnormals have no implicit bit and the exponent of the smallest normal.
+    let (m, e) = if exp == 0 {
+        (frac, 1)
+    } else {
+        (frac | 0x80_0000, exp)
+    };
+    // |v| = m · 2^(e − 150), so |v| · 2^40 = m · 2^(e − 110).
+    let shift = e - 110;
+    let mag: i128 = if shift >= 0 {
+        i128::from(m) << shift
+    } else if shift > -32 {
+        let s = (-shift) as u32;
+        let (q, r) = (m >> s, m & ((1u32 << s) - 1));
+        let half = 1u32 << (s - 1);
+        i128::from(q + u32::from(r > half || (r == half && q & 1 == 1)))
+    } else {
+        0 // below a quarter of a quantum (m < 2^24 ≤ 2^31): rounds to 0
+    };
+    if bits >> 31 == 1 { -mag } else { mag }
+}
+
 /// The exact sums of one pixel: 64 bytes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[repr(C)]
@@ -62,11 +91,10 @@ impl PixelSums {
         if !(ok(v.x) && ok(v.y) && ok(v.z)) {
             return None;
         }
-        let fixed = |c: f32| (f64::from(c) * SCALE).round_ties_even() as i128;
         let y = 0.2126 * f64::from(v.x) + 0.7152 * f64::from(v.y) + 0.0722 * f64::from(v.z);
         let y = y.abs().min(MAX_MOMENT_LUMINANCE);
         Some(PixelSums {
-            rgb: [fixed(v.x), fixed(v.y), fixed(v.z)],
+            rgb: [to_fixed(v.x), to_fixed(v.y), to_fixed(v.z)],
             y2: (y * y * SCALE).round_ties_even() as u128,
         })
     }

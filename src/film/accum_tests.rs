@@ -217,3 +217,33 @@ fn merging_overflowing_sums_is_an_error() {
     let b = p.to_le_bytes();
     assert_eq!(PixelSums::from_le_bytes(&b), p);
 }
+
+#[test]
+fn fixed_point_conversion_matches_its_definition() {
+    let reference = |v: f32| (f64::from(v) * (1u64 << 40) as f64).round_ties_even() as i128;
+    let mut rng = rand_pcg::Pcg32::new(1, 2);
+    let check = |v: f32| {
+        assert_eq!(
+            super::to_fixed(v),
+            reference(v),
+            "{v:e} ({:#x})",
+            v.to_bits()
+        );
+    };
+    // Every exponent, from subnormals to just below 2^55, both signs, random mantissas;
+    // and the ties: odd multiples of half a quantum.
+    for exp in 0..(127 + 55) {
+        for _ in 0..200 {
+            let bits = (exp << 23) | (rng.next_u32() & 0x7f_ffff);
+            check(f32::from_bits(bits));
+            check(-f32::from_bits(bits));
+        }
+    }
+    for k in [1u32, 3, 5, 7, 1001, 1 << 20 | 1] {
+        check(k as f32 * 2f32.powi(-41));
+        check(-(k as f32) * 2f32.powi(-41));
+    }
+    check(0.0);
+    check(-0.0);
+    check(f32::from_bits(MAX_SAMPLE.to_bits() - 1));
+}
