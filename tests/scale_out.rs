@@ -547,3 +547,88 @@ fn dropped_samples_are_loud_even_when_quiet() {
     );
     assert!(err.is_empty(), "{err}");
 }
+
+/// Embree's kernels of different widths may round differently: a pinned instruction set
+/// repeats its bits, two sets agree within noise, and merge refuses to mix them.
+#[test]
+fn pinned_instruction_sets_repeat_and_agree_within_noise() {
+    use pathlight::accel::embree::Isa;
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let wide = Isa::ALL
+        .into_iter()
+        .rev()
+        .find(|i| i.supported() && *i != Isa::Sse2)
+        .expect("a CPU with more than SSE2");
+    let wide = wide.name();
+    for (name, isa) in [("a", "sse2"), ("b", "sse2"), ("c", wide)] {
+        render(
+            dir,
+            &[
+                "--isa",
+                isa,
+                "--state",
+                &format!("{name}.plstate"),
+                "-o",
+                &format!("{name}.exr"),
+            ],
+        );
+    }
+    assert!(
+        bytes(dir.join("a.exr")) == bytes(dir.join("b.exr")),
+        "sse2 twice"
+    );
+    let film = |n: &str| {
+        pathlight::film::StateReader::open(&dir.join(format!("{n}.plstate")))
+            .unwrap()
+            .into_film()
+            .unwrap()
+    };
+    let (a, c) = (film("a"), film("c"));
+    // Every 8×8 block's mean luminance within 4σ, σ² = the sum of the two blocks'
+    // variances of the mean (from the per-pixel second moments; with the default Sobol
+    // sampler passes are not independent and this σ overstates the error, so the check
+    // is conservative; it still fails on a difference of a few percent in a block).
+    let lum = |p: &[f32; 3]| {
+        0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
+    };
+    let (ia, ic) = (a.mean(), c.mean());
+    let (va, vc) = (
+        a.luminance_variance_of_mean(),
+        c.luminance_variance_of_mean(),
+    );
+    let w = ia.width;
+    let mut worst = 0.0f64;
+    for by in (0..ia.height).step_by(8) {
+        for bx in (0..w).step_by(8) {
+            let (mut ma, mut mc, mut var, mut n) = (0.0, 0.0, 0.0, 0.0);
+            for y in by..(by + 8).min(ia.height) {
+                for x in bx..(bx + 8).min(w) {
+                    let i = y * w + x;
+                    ma += lum(&ia.data[i]);
+                    mc += lum(&ic.data[i]);
+                    var += va[i] + vc[i];
+                    n += 1.0;
+                }
+            }
+            let z = ((ma - mc) / n).abs() / (var.sqrt() / n).max(1e-12);
+            worst = worst.max(z);
+        }
+    }
+    assert!(
+        worst < 4.0,
+        "sse2 vs {wide}: a block differs by {worst:.1}σ"
+    );
+    fails(
+        &[
+            "merge",
+            "a.plstate",
+            "c.plstate",
+            "-o",
+            "x.exr",
+            "--partial",
+        ],
+        dir,
+        &format!("isa is {wide}"),
+    );
+}

@@ -14,6 +14,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::args::{file_size, image_side, positive};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard, resolve_shard, shard_range};
 use super::{DEFAULT_SPP, print_notes, report_dropped};
+use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film, StateHeader, StateReader};
 use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
@@ -60,6 +61,10 @@ pub struct RenderArgs {
     /// reference).
     #[arg(long, value_parser = parse_from_str::<BackendKind>)]
     pub backend: Option<BackendKind>,
+    /// Pin Embree's instruction set (sse2, sse4.2, avx, avx2, avx512), so machines with
+    /// different CPUs render the same bits; default: Embree's choice ("unpinned").
+    #[arg(long, value_parser = parse_from_str::<Isa>)]
+    pub isa: Option<Isa>,
     /// Seed of the random streams (the same seed gives the same image). Default 0.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -121,6 +126,7 @@ impl Default for RenderArgs {
             roulette: None,
             rr_depth: None,
             backend: None,
+            isa: None,
             seed: None,
             threads: None,
             width: None,
@@ -173,16 +179,26 @@ where
 
 /// What the state header says about the backend: its name and, for Embree, what may
 /// change its rounding (version, instruction set, CPU features).
-fn backend_info(kind: BackendKind) -> std::collections::BTreeMap<String, String> {
+fn backend_info(kind: BackendKind, isa: Option<Isa>) -> std::collections::BTreeMap<String, String> {
     let mut m = std::collections::BTreeMap::new();
     m.insert("backend".into(), kind.name().into());
     if kind == BackendKind::Embree {
         m.insert("embree".into(), accel::embree::version());
-        m.insert("isa".into(), "unpinned".into());
-        m.insert("cpu".into(), accel::embree::cpu_features());
+        match isa {
+            Some(i) => {
+                m.insert("isa".into(), i.name().into());
+            }
+            None => {
+                m.insert("isa".into(), UNPINNED.into());
+                m.insert("cpu".into(), accel::embree::cpu_features());
+            }
+        }
     }
     m
 }
+
+/// How a state names an unpinned instruction set.
+const UNPINNED: &str = "unpinned";
 
 /// Runs `pathlight render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -234,6 +250,18 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             .and_then(|h| h.backend.get("backend").map(String::as_str)),
         || BackendKind::Embree,
     )?;
+    let saved_isa = saved.as_ref().and_then(|h| h.backend.get("isa").cloned());
+    let isa = match (args.isa, saved_isa.as_deref()) {
+        (given, None) => given,
+        (None, Some(UNPINNED)) => None,
+        (Some(i), Some(UNPINNED)) => {
+            bail!("--isa {i} differs from the resumed state's unpinned instruction set")
+        }
+        (given, Some(s)) => Some(pick("--isa", given, Some(s), || Isa::Sse2)?),
+    };
+    if isa.is_some() && backend_kind != BackendKind::Embree {
+        bail!("--isa pins Embree's instruction set; this render uses the {backend_kind} backend");
+    }
     let seed_text = saved.as_ref().map(|h| h.seed.to_string());
     let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
 
@@ -395,7 +423,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         target: target.as_ref().map_or([0, 0], |t| [t.start, t.end]),
         passes: Vec::new(),
         settings: settings.image_settings(),
-        backend: backend_info(backend_kind),
+        backend: backend_info(backend_kind, isa),
         outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
         dropped_pixels: 0,
         first_dropped: None,
@@ -420,7 +448,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         b.build().context("cannot start the worker threads")?
     };
     let t_build = Instant::now();
-    let backend = accel::build(backend_kind, scene)?;
+    let backend: Box<dyn accel::Accel> = match isa {
+        Some(_) => Box::new(accel::embree::build_pinned(scene, isa)?),
+        None => accel::build(backend_kind, scene)?,
+    };
     let build_time = t_build.elapsed();
 
     let interrupted = Arc::new(AtomicBool::new(false));

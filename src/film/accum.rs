@@ -360,6 +360,31 @@ impl Film {
         })
     }
 
+    /// Per pixel (top row first, like [`Film::mean`]), the estimated variance of the mean
+    /// luminance: the samples' variance from the second moment, over the sample count.
+    /// Assumes independent passes; with a low-discrepancy sampler it overstates the error.
+    /// 0 where a pixel has fewer than two samples.
+    pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
+        let passes = self.passes.count();
+        let mut out = Vec::with_capacity(self.pixels.len());
+        if self.width > 0 {
+            for (y, row) in self.pixels.chunks_exact(self.width).enumerate().rev() {
+                out.extend(row.iter().enumerate().map(|(x, s)| {
+                    let i = (y * self.width + x) as u32;
+                    let n = (passes - self.dropped.get(&i).map_or(0, |&d| u64::from(d))) as f64;
+                    if n < 2.0 {
+                        return 0.0;
+                    }
+                    let [r, g, b] = s.rgb.map(|c| c as f64 * QUANTUM / n);
+                    let mean = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+                    let m2 = s.y2 as f64 * QUANTUM / n;
+                    (m2 - mean * mean).max(0.0) / (n - 1.0)
+                }));
+            }
+        }
+        out
+    }
+
     /// The mean of all passes as an [`Image`] (top row first). Black if no pass was added.
     pub fn mean(&self) -> Image {
         let passes = self.passes.count();

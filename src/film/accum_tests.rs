@@ -247,3 +247,14 @@ fn fixed_point_conversion_matches_its_definition() {
     check(-0.0);
     check(f32::from_bits(MAX_SAMPLE.to_bits() - 1));
 }
+
+#[test]
+fn variance_of_the_mean_from_the_second_moment() {
+    // One pixel, samples 1 and 3 (luminance = the value): variance 2, of the mean 1.
+    let mut film = Film::new(1, 1);
+    film.add_pass(0, &[Vec3::splat(1.0)]);
+    assert_eq!(film.luminance_variance_of_mean(), vec![0.0]);
+    film.add_pass(1, &[Vec3::splat(3.0)]);
+    let v = film.luminance_variance_of_mean()[0];
+    assert!((v - 1.0).abs() < 1e-9, "{v}");
+}

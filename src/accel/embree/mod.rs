@@ -16,6 +16,7 @@
 mod callbacks;
 mod compat;
 mod device;
+mod isa;
 #[cfg(test)]
 mod tests;
 
@@ -26,6 +27,7 @@ use crate::math::Ray;
 use crate::scene::{Mesh, Shape};
 use callbacks::UserShape;
 use embree_sys as sys;
+pub use isa::Isa;
 
 /// The build quality of the scene BVH: MEDIUM.
 ///
@@ -38,6 +40,24 @@ use embree_sys as sys;
 /// no measurable trace speed-up for its (slightly) longer builds and larger memory, so
 /// the default MEDIUM it is.
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
+
+/// [`EmbreeAccel::build`] on a device pinned to `isa` (`None`: Embree's choice).
+pub fn build_pinned(
+    scene: &crate::scene::Scene,
+    isa: Option<Isa>,
+) -> Result<EmbreeAccel, AccelError> {
+    let config = match isa {
+        None => None,
+        Some(i) if !i.supported() => {
+            return Err(AccelError::Unsupported(format!(
+                "this CPU cannot run Embree's {i} kernels (it has: {})",
+                cpu_features()
+            )));
+        }
+        Some(i) => Some(i.config()),
+    };
+    EmbreeAccel::with_config(&scene.shapes, config.as_deref(), BUILD_QUALITY)
+}
 
 /// The Embree version this build is linked against (`MAJOR.MINOR.PATCH`).
 pub fn version() -> String {
