@@ -549,9 +549,18 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     report_dropped(&out.film, args.strict)
 }
 
-/// The scene as a state header names it.
+/// The scene as a state header names it: its absolute path (so a resume from another
+/// folder finds it), or `bundled`.
 fn scene_name(path: Option<&Path>) -> String {
-    path.map_or_else(|| BUNDLED.to_string(), |p| p.display().to_string())
+    path.map_or_else(
+        || BUNDLED.to_string(),
+        |p| {
+            std::fs::canonicalize(p)
+                .unwrap_or_else(|_| p.to_path_buf())
+                .display()
+                .to_string()
+        },
+    )
 }
 
 /// How a state names the bundled scene.
