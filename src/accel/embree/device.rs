@@ -3,13 +3,20 @@
 //!
 //! A scene can only be queried once committed: [`SceneBuilder::commit`] consumes the
 //! builder and is the only way to obtain a [`Scene`].
+//!
+//! Lifetimes: a [`Device`] is a shared handle (an `Arc`) to the Embree device and the
+//! error sink its callback writes to. Every geometry, builder and scene holds a clone,
+//! and checks errors on that device only, so the sink outlives every Embree object that
+//! can report to it, whatever order the values are dropped in. A handle Embree returns
+//! is wrapped before anything can fail, so a failed check releases it. The types are
+//! crate-private: the backend's public face is `EmbreeAccel`.
 
 use super::compat;
 use crate::accel::AccelError;
 use embree_sys as sys;
 use std::ffi::{CStr, CString, c_char, c_void};
 use std::ptr::NonNull;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// Errors Embree reported through the device error callback, oldest first.
 #[derive(Default)]
@@ -51,8 +58,8 @@ unsafe extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, message: *
     if user.is_null() {
         return;
     }
-    // SAFETY: `user` is the `ErrorSink` boxed in the `Device`, which outlives every
-    // Embree object created on that device (see the drop order of `Device`/`Scene`).
+    // SAFETY: `user` is the `ErrorSink` boxed in the `DeviceInner`, which every wrapper
+    // of an object created on the device keeps alive (a `Device` clone each).
     let sink = unsafe { &*(user as *const ErrorSink) };
     let text = if message.is_null() {
         String::new()
@@ -65,16 +72,31 @@ unsafe extern "C" fn on_error(user: *mut c_void, code: sys::RTCError, message: *
     sink.push(format!("{} ({text})", error_name(code)));
 }
 
-/// An Embree device. Errors reported on it are collected and surfaced by [`Device::check`].
-pub struct Device {
+/// The device handle and its error sink, released when the last [`Device`] clone drops.
+struct DeviceInner {
     raw: NonNull<sys::RTCDeviceTy>,
-    /// Pointed to by the error callback's user pointer: must outlive `raw`.
+    /// Pointed to by the error callback's user pointer: must outlive `raw` (it is
+    /// dropped after `Drop::drop` released `raw`).
     sink: Box<ErrorSink>,
+}
+
+// SAFETY: an Embree device may be used from any thread (Embree's API is thread-safe for
+// device calls; its error code is per thread and its error callback runs on any thread,
+// which the sink's mutex allows); the handle is released once, by the last owner.
+unsafe impl Send for DeviceInner {}
+// SAFETY: as above; `&DeviceInner` only gives the handle and the mutex-guarded sink.
+unsafe impl Sync for DeviceInner {}
+
+/// An Embree device. Errors reported on it are collected and surfaced by [`Device::check`].
+/// Cloning shares the device (see the module doc).
+#[derive(Clone)]
+pub(crate) struct Device {
+    inner: Arc<DeviceInner>,
 }
 
 impl Device {
     /// Creates a device with an Embree configuration string (`None`: defaults).
-    pub fn new(config: Option<&str>) -> Result<Device, AccelError> {
+    pub(crate) fn new(config: Option<&str>) -> Result<Device, AccelError> {
         let config = config
             .map(CString::new)
             .transpose()
@@ -92,28 +114,50 @@ impl Device {
             )));
         };
         let device = Device {
-            raw,
-            sink: Box::default(),
+            inner: Arc::new(DeviceInner {
+                raw,
+                sink: Box::default(),
+            }),
         };
-        let user = &*device.sink as *const ErrorSink as *mut c_void;
+        let user = &*device.inner.sink as *const ErrorSink as *mut c_void;
         // SAFETY: `raw` is a live device; `user` stays valid until after the device is
-        // released (the box is dropped after `Drop::drop` releases `raw`).
+        // released (see `DeviceInner`).
         unsafe { sys::rtcSetDeviceErrorFunction(device.raw(), Some(on_error), user) };
         device.check("device creation")?;
         Ok(device)
     }
 
     /// The raw handle, for calls into Embree.
-    pub fn raw(&self) -> sys::RTCDevice {
-        self.raw.as_ptr()
+    pub(crate) fn raw(&self) -> sys::RTCDevice {
+        self.inner.raw.as_ptr()
+    }
+
+    /// Whether `self` and `other` are the same Embree device.
+    fn same(&self, other: &Device) -> bool {
+        Arc::ptr_eq(&self.inner, &other.inner)
+    }
+
+    /// The version of the Embree library this process runs (not the headers it was
+    /// built with), from the device's properties: `(major, minor, patch)`.
+    pub(crate) fn version(&self) -> (u32, u32, u32) {
+        let get = |p| {
+            // SAFETY: `raw` is a live device; the version properties are plain integers.
+            let v = unsafe { sys::rtcGetDeviceProperty(self.raw(), p) };
+            u32::try_from(v).unwrap_or(0)
+        };
+        (
+            get(sys::RTC_DEVICE_PROPERTY_VERSION_MAJOR),
+            get(sys::RTC_DEVICE_PROPERTY_VERSION_MINOR),
+            get(sys::RTC_DEVICE_PROPERTY_VERSION_PATCH),
+        )
     }
 
     /// Returns every error reported since the last check (and the device's sticky
     /// error code) as one [`AccelError::Embree`], naming the step that was checked.
-    pub fn check(&self, step: &str) -> Result<(), AccelError> {
+    pub(crate) fn check(&self, step: &str) -> Result<(), AccelError> {
         // SAFETY: `raw` is a live device. Reading the error code also clears it.
         let code = unsafe { sys::rtcGetDeviceError(self.raw()) };
-        let mut errors = self.sink.take();
+        let mut errors = self.inner.sink.take();
         if code != sys::RTC_ERROR_NONE && errors.is_empty() {
             errors.push(error_name(code).to_string());
         }
@@ -125,40 +169,51 @@ impl Device {
     }
 }
 
-impl Drop for Device {
+impl Drop for DeviceInner {
     fn drop(&mut self) {
-        // SAFETY: we own one reference to the device; scenes that still hold references
-        // were released before (they own their `Device`, see `Scene`).
-        unsafe { sys::rtcReleaseDevice(self.raw()) };
+        // SAFETY: we own one reference to the device, and every wrapper of an object
+        // created on it holds a `Device` clone, so none of ours is left. Embree keeps
+        // the device itself alive for objects it still references internally.
+        unsafe { sys::rtcReleaseDevice(self.raw.as_ptr()) };
     }
 }
 
 /// One Embree geometry (our reference; a scene it is attached to holds another).
-pub struct Geometry {
+pub(crate) struct Geometry {
     raw: NonNull<sys::RTCGeometryTy>,
+    // Declared after `raw`: the device (and its error sink) is released after it.
+    device: Device,
 }
 
 impl Geometry {
     /// Creates a geometry of `kind` on `device`.
-    pub fn new(device: &Device, kind: sys::RTCGeometryType) -> Result<Geometry, AccelError> {
+    pub(crate) fn new(device: &Device, kind: sys::RTCGeometryType) -> Result<Geometry, AccelError> {
         // SAFETY: `device` is live; `kind` is one of the header's geometry types.
         let raw = unsafe { sys::rtcNewGeometry(device.raw(), kind) };
+        // Wrapped before the check, so a failed check releases the handle.
+        let geometry = NonNull::new(raw).map(|raw| Geometry {
+            raw,
+            device: device.clone(),
+        });
         device.check("geometry creation")?;
-        NonNull::new(raw)
-            .map(|raw| Geometry { raw })
-            .ok_or_else(|| AccelError::Embree("geometry creation returned null".into()))
+        geometry.ok_or_else(|| AccelError::Embree("geometry creation returned null".into()))
     }
 
     /// The raw handle, for calls into Embree.
-    pub fn raw(&self) -> sys::RTCGeometry {
+    pub(crate) fn raw(&self) -> sys::RTCGeometry {
         self.raw.as_ptr()
     }
 
-    /// Commits the geometry, checking the device for errors.
-    pub fn commit(&self, device: &Device) -> Result<(), AccelError> {
+    /// The device the geometry was created on.
+    pub(crate) fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Commits the geometry, checking its device for errors.
+    pub(crate) fn commit(&self) -> Result<(), AccelError> {
         // SAFETY: the geometry is live.
         unsafe { sys::rtcCommitGeometry(self.raw()) };
-        device.check("geometry commit")
+        self.device.check("geometry commit")
     }
 }
 
@@ -171,7 +226,7 @@ impl Drop for Geometry {
 
 /// A scene being filled with geometries; [`SceneBuilder::commit`] turns it into a
 /// queryable [`Scene`].
-pub struct SceneBuilder {
+pub(crate) struct SceneBuilder {
     raw: NonNull<sys::RTCSceneTy>,
     // Declared after `raw`; the builder's `Drop` releases `raw` first.
     device: Device,
@@ -179,17 +234,21 @@ pub struct SceneBuilder {
 
 impl SceneBuilder {
     /// A new empty scene on `device` with the given flags and build quality.
-    pub fn new(
-        device: Device,
+    pub(crate) fn new(
+        device: &Device,
         flags: sys::RTCSceneFlags,
         quality: sys::RTCBuildQuality,
     ) -> Result<SceneBuilder, AccelError> {
         // SAFETY: `device` is live.
         let raw = unsafe { sys::rtcNewScene(device.raw()) };
+        // Wrapped before the check, so a failed check releases the handle.
+        let builder = NonNull::new(raw).map(|raw| SceneBuilder {
+            raw,
+            device: device.clone(),
+        });
         device.check("scene creation")?;
-        let raw = NonNull::new(raw)
-            .ok_or_else(|| AccelError::Embree("scene creation returned null".into()))?;
-        let builder = SceneBuilder { raw, device };
+        let builder =
+            builder.ok_or_else(|| AccelError::Embree("scene creation returned null".into()))?;
         // SAFETY: the scene is live; flags and quality come from the header.
         unsafe {
             sys::rtcSetSceneFlags(builder.raw.as_ptr(), flags);
@@ -200,19 +259,25 @@ impl SceneBuilder {
     }
 
     /// The device the scene lives on.
-    pub fn device(&self) -> &Device {
+    pub(crate) fn device(&self) -> &Device {
         &self.device
     }
 
-    /// Attaches a committed geometry under the id `id`.
-    pub fn attach(&mut self, geometry: &Geometry, id: u32) -> Result<(), AccelError> {
-        // SAFETY: scene and geometry are live and belong to the same device.
+    /// Attaches a committed geometry under the id `id`. It must have been created on
+    /// the scene's device.
+    pub(crate) fn attach(&mut self, geometry: &Geometry, id: u32) -> Result<(), AccelError> {
+        if !geometry.device().same(&self.device) {
+            return Err(AccelError::Embree(
+                "geometry attach: the geometry belongs to another device".into(),
+            ));
+        }
+        // SAFETY: scene and geometry are live and belong to the same device (above).
         unsafe { sys::rtcAttachGeometryByID(self.raw.as_ptr(), geometry.raw(), id) };
         self.device.check("geometry attach")
     }
 
     /// Builds the acceleration structure. Only a committed scene can be queried.
-    pub fn commit(self) -> Result<Scene, AccelError> {
+    pub(crate) fn commit(self) -> Result<Scene, AccelError> {
         // SAFETY: the scene is live; committing is allowed once all geometries are
         // committed and attached.
         unsafe { sys::rtcCommitScene(self.raw.as_ptr()) };
@@ -236,9 +301,11 @@ impl Drop for SceneBuilder {
 }
 
 /// A committed Embree scene: immutable, queryable from any thread.
-pub struct Scene {
+pub(crate) struct Scene {
     raw: NonNull<sys::RTCSceneTy>,
-    // Declared after `raw`: released after the scene (see `Drop`).
+    /// Declared after `raw`: released after the scene (see `Drop`). Only kept alive: the
+    /// scene's queries report no errors.
+    #[allow(dead_code)]
     device: Device,
 }
 
@@ -252,20 +319,15 @@ unsafe impl Sync for Scene {}
 
 impl Scene {
     /// Closest hit of `rayhit.ray`; the result is written to `rayhit.hit`.
-    pub fn intersect1(&self, rayhit: &mut sys::RTCRayHit) {
+    pub(crate) fn intersect1(&self, rayhit: &mut sys::RTCRayHit) {
         // SAFETY: the scene is committed and live; `rayhit` is a valid, aligned ray/hit.
         unsafe { compat::intersect1(self.raw.as_ptr(), rayhit) }
     }
 
     /// Any hit of `ray`: on return `ray.tfar == -inf` when something was hit.
-    pub fn occluded1(&self, ray: &mut sys::RTCRay) {
+    pub(crate) fn occluded1(&self, ray: &mut sys::RTCRay) {
         // SAFETY: as in `intersect1`.
         unsafe { compat::occluded1(self.raw.as_ptr(), ray) }
-    }
-
-    /// The device the scene lives on.
-    pub fn device(&self) -> &Device {
-        &self.device
     }
 }
 

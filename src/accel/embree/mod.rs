@@ -10,6 +10,13 @@
 //!   closest, so nothing in `[tmin, tmax)` was hit); occlusion queries trace with
 //!   `tfar = next_down(tmax)`, which is exactly `[tmin, tmax)` in floats.
 //! * Version differences (Embree 3 vs 4) are confined to `compat.rs`.
+//! * The handle wrappers (`Device`, `Geometry`, `SceneBuilder`, `Scene`) are private to
+//!   the crate, and each object keeps its device alive (see `device.rs`), so no order of
+//!   drops can leave Embree calling back into a freed device:
+//!
+//! ```compile_fail,E0603
+//! use pathlight::accel::embree::Device;
+//! ```
 
 #![deny(unsafe_op_in_unsafe_fn)]
 
@@ -19,7 +26,7 @@ mod device;
 #[cfg(test)]
 mod tests;
 
-pub use device::{Device, Geometry, Scene, SceneBuilder};
+use device::{Device, Geometry, Scene, SceneBuilder};
 
 use super::{Accel, AccelError, Hit};
 use crate::math::Ray;
@@ -103,7 +110,7 @@ impl EmbreeAccel {
             .collect();
         let device = Device::new(config)?;
         let mut builder =
-            SceneBuilder::new(device, sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST, quality)?;
+            SceneBuilder::new(&device, sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST, quality)?;
         let mut next_user = user.iter();
         for (id, shape) in shapes.iter().enumerate() {
             let id = id as u32; // fits: checked above
@@ -123,6 +130,16 @@ impl EmbreeAccel {
         let scene = builder.commit()?;
         Ok(EmbreeAccel { scene, user })
     }
+}
+
+/// The Embree major version of the headers this binary was built with (3 or 4).
+pub const HEADERS_MAJOR: u32 = sys::EMBREE_MAJOR;
+
+/// The version of the Embree library this process runs, `(major, minor, patch)`, as
+/// its device reports it (it differs from [`HEADERS_MAJOR`] only if a wrong library is
+/// found at run time).
+pub fn library_version() -> Result<(u32, u32, u32), AccelError> {
+    Ok(Device::new(None)?.version())
 }
 
 /// A committed triangle geometry with a copy of the mesh's vertices and indices.
@@ -165,7 +182,7 @@ fn triangle_geometry(device: &Device, mesh: &Mesh, id: u32) -> Result<Geometry, 
             indices.add(i).write(*tri);
         }
     }
-    geometry.commit(device)?;
+    geometry.commit()?;
     Ok(geometry)
 }
 
@@ -184,7 +201,7 @@ fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelErr
         sys::rtcSetGeometryOccludedFunction(geometry.raw(), Some(callbacks::occluded));
     }
     device.check("user geometry set-up")?;
-    geometry.commit(device)?;
+    geometry.commit()?;
     Ok(geometry)
 }
 

@@ -379,3 +379,62 @@ fn build_quality_timing() {
         );
     }
 }
+
+#[test]
+fn a_geometry_keeps_its_device_and_error_sink_alive() {
+    // The order safe code could once get wrong: the device dropped before a geometry
+    // of it, then an error on the geometry. Embree reports it through the device's
+    // callback into the error sink, which must still be there (memcheck: no invalid
+    // read of a freed sink).
+    let device = Device::new(None).expect("device");
+    let geometry = Geometry::new(&device, sys::RTC_GEOMETRY_TYPE_TRIANGLE).expect("geometry");
+    drop(device);
+    // A user-geometry call on a triangle geometry: an invalid operation.
+    // SAFETY: the geometry is live; Embree rejects the call with an error.
+    unsafe { sys::rtcSetGeometryUserPrimitiveCount(geometry.raw(), 1) };
+    match geometry.commit() {
+        Err(AccelError::Embree(msg)) => assert!(msg.contains("invalid operation"), "{msg}"),
+        other => panic!("expected the invalid operation, got {other:?}"),
+    }
+    drop(geometry);
+}
+
+#[test]
+fn a_geometry_attaches_only_to_its_own_device() {
+    let (a, b) = (Device::new(None).expect("a"), Device::new(None).expect("b"));
+    let geometry = Geometry::new(&a, sys::RTC_GEOMETRY_TYPE_USER).expect("geometry");
+    let flags = sys::RTCSceneFlags::RTC_SCENE_FLAG_NONE;
+    let mut builder = SceneBuilder::new(&b, flags, BUILD_QUALITY).expect("builder");
+    match builder.attach(&geometry, 0) {
+        Err(AccelError::Embree(msg)) => assert!(msg.contains("another device"), "{msg}"),
+        other => panic!("attached across devices: {other:?}"),
+    }
+}
+
+#[test]
+fn a_handle_created_before_a_failed_check_is_released() {
+    // An error left on the device (an unknown property) makes the check after
+    // rtcNewGeometry / rtcNewScene fail although the handle was created: the handle must
+    // be released (memcheck: no definite leak).
+    let device = Device::new(None).expect("device");
+    let stale_error = || {
+        // SAFETY: the device is live; an unknown property is reported as an error.
+        unsafe { sys::rtcGetDeviceProperty(device.raw(), 0x7fff_0000) };
+    };
+    stale_error();
+    assert!(Geometry::new(&device, sys::RTC_GEOMETRY_TYPE_TRIANGLE).is_err());
+    stale_error();
+    let flags = sys::RTCSceneFlags::RTC_SCENE_FLAG_NONE;
+    assert!(SceneBuilder::new(&device, flags, BUILD_QUALITY).is_err());
+    assert!(device.check("after").is_ok());
+}
+
+#[test]
+fn the_library_runs_the_major_version_of_the_headers() {
+    let (major, minor, _) = library_version().expect("device");
+    assert_eq!(
+        major,
+        sys::EMBREE_MAJOR,
+        "Embree {major}.{minor} at run time"
+    );
+}
