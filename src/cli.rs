@@ -52,6 +52,10 @@ pub enum Command {
         /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
         #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
         max_file_size: u64,
+        /// Also print the Embree library this binary runs (its version, from the
+        /// device) and the headers it was built with.
+        #[arg(short, long)]
+        verbose: bool,
     },
     /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
     /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
@@ -209,10 +213,18 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check {
             scene,
             max_file_size,
+            verbose,
         } => {
             let loaded = scene::load_or_bundled(scene.as_deref(), max_file_size)?;
             print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
+            if verbose {
+                let (major, minor, patch) = accel::embree::library_version()?;
+                println!(
+                    "Embree {major}.{minor}.{patch} (the library this binary runs; built with the Embree {} headers)",
+                    accel::embree::HEADERS_MAJOR
+                );
+            }
             Ok(())
         }
         Command::ScaleSeries { dir } => {
@@ -341,7 +353,8 @@ fn run_render(args: &RenderArgs) -> Result<()> {
     };
 
     let t_build = Instant::now();
-    let backend = accel::build(args.backend, scene)?;
+    let backend = accel::build(args.backend, scene)
+        .with_context(|| format!("{}: the {} backend", loaded.source, args.backend))?;
     let build_time = t_build.elapsed();
 
     let interrupted = Arc::new(AtomicBool::new(false));

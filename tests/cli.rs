@@ -256,7 +256,17 @@ fn interrupt_writes_the_image_so_far() {
     let d = tmpdir();
     let mut child = pathlight()
         .args([
-            "render", "--spp", "1000000", "--width", "32", "--height", "24", "-o", "int.exr",
+            "render",
+            "--spp",
+            "1000000",
+            "--width",
+            "32",
+            "--height",
+            "24",
+            "-o",
+            "int.exr",
+            "--checkpoints",
+            "1",
             "--quiet",
         ])
         .current_dir(d.path())
@@ -264,7 +274,20 @@ fn interrupt_writes_the_image_so_far() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
+    // Evidence that the render loop runs (and so that the handler is installed): the
+    // checkpoint after the first pass. A slow or loaded machine only makes this wait
+    // longer; a fixed sleep could interrupt before the handler exists.
+    let t0 = Instant::now();
+    while !d.path().join("int-1.exr").exists() {
+        if let Some(s) = child.try_wait().unwrap() {
+            panic!("render ended ({s}) before its first checkpoint");
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no checkpoint after 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()
@@ -287,10 +310,77 @@ fn interrupt_writes_the_image_so_far() {
     let img = pathlight::film::read_image(&d.path().join("int.exr")).unwrap();
     assert_eq!((img.width, img.height), (32, 24));
     assert!(img.data.iter().any(|p| p[1] > 0.0));
-    // No temporary files left beside it.
-    let names: Vec<_> = std::fs::read_dir(d.path())
+    // No temporary files left beside it and the checkpoint.
+    let mut names: Vec<_> = std::fs::read_dir(d.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())
         .collect();
-    assert_eq!(names.len(), 1, "{names:?}");
+    names.sort();
+    assert_eq!(names, ["int-1.exr", "int.exr"], "{names:?}");
+}
+
+#[test]
+fn check_verbose_names_the_embree_library_it_runs() {
+    let out = run(&["check", "--verbose"], &repo(""));
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("Embree "))
+        .unwrap_or_else(|| panic!("no Embree line in {text}"));
+    let headers = pathlight::accel::embree::HEADERS_MAJOR;
+    assert!(
+        line.starts_with(&format!("Embree {headers}."))
+            && line.ends_with(&format!("built with the Embree {headers} headers)")),
+        "{line}"
+    );
+    // Without --verbose: no such line.
+    let out = run(&["check"], &repo(""));
+    assert!(!String::from_utf8_lossy(&out.stdout).contains("Embree "));
+}
+
+#[test]
+fn obvhs_refuses_a_tree_too_deep_for_its_stack_naming_the_scene() {
+    // 110 rings of 32 triangles, ring i at scale 1e8·0.7^i around the eye: obvhs's tree
+    // would need more traversal stack than it has (see the obvhs unit tests).
+    let d = tmpdir();
+    let mut obj = String::new();
+    for i in 0..110 {
+        let s = 1e8 * 0.7f32.powi(i);
+        for j in 0..32 {
+            let a = std::f32::consts::TAU * j as f32 / 32.0;
+            let (x, y) = (a.cos() * s, a.sin() * s);
+            for (dx, dy) in [(0.0, 0.0), (0.2 * s, 0.0), (0.0, 0.2 * s)] {
+                obj.push_str(&format!("v {:e} {:e} {:e}\n", x + dx, y + dy, s));
+            }
+            let k = 3 * (32 * i + j);
+            obj.push_str(&format!("f {} {} {}\n", k + 1, k + 2, k + 3));
+        }
+    }
+    std::fs::write(d.path().join("rings.obj"), obj).unwrap();
+    std::fs::write(
+        d.path().join("rings.scn"),
+        "screen 8 8\ncamera 0 0 0 0.5\nbrdf 0.5 0.5 0.5  0 0 0  1\nmesh rings.obj 0 0 0 1 z 0\n",
+    )
+    .unwrap();
+    let args = [
+        "render",
+        "rings.scn",
+        "--spp",
+        "1",
+        "-o",
+        "r.exr",
+        "--quiet",
+    ];
+    let out = run(&[&args[..], &["--backend", "obvhs"]].concat(), d.path());
+    assert_one_line_error(&out, "rings.scn: the obvhs backend: cannot build");
+    assert_one_line_error(&out, "traversal stack entries");
+    assert!(!d.path().join("r.exr").exists());
+    // Embree has no such limit.
+    let out = run(&args, d.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

@@ -31,6 +31,10 @@ pub enum AccelError {
     /// The scene is not something the backend can represent.
     #[error("cannot build the acceleration structure: {0}")]
     Unsupported(String),
+    /// The backend's tree for this scene would be deeper than its traversal can follow
+    /// (obvhs's fixed traversal stack); another backend can still take the scene.
+    #[error("cannot build the acceleration structure: {0}")]
+    TooDeep(String),
 }
 
 /// A ray-query backend over one scene.

@@ -250,7 +250,8 @@ pub fn execute(args: &ConvergeArgs) -> Result<Study> {
         }
         b.build().context("cannot start the worker threads")?
     };
-    let backend = accel::build(args.backend, scene)?;
+    let backend = accel::build(args.backend, scene)
+        .with_context(|| format!("{}: the {} backend", loaded.source, args.backend))?;
     let scene = &*scene;
 
     let (reference_img, reference) = match (file_ref, &args.reference) {

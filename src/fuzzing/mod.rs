@@ -23,7 +23,7 @@ mod paths;
 mod rays;
 mod write;
 
-use crate::accel::{self, BackendKind};
+use crate::accel::{self, AccelError, BackendKind};
 use crate::scene::mesh::{Placement, parse_mesh, place};
 use crate::scene::{MemoryMeshes, Scene, parse_scene};
 use std::path::Path;
@@ -128,17 +128,23 @@ pub fn ply(data: &[u8]) {
 /// Scene building and rendering: a parsed bundle is built into the Embree and obvhs
 /// backends; a few rays through it get the same hit/miss answers from both wherever the
 /// answer is not a tie (an edge or a grazing hit), and a few paths of every strategy on
-/// both give radiance that is not negative (and finite in a tame scene).
+/// both give radiance that is not negative (and finite in a tame scene). A scene obvhs
+/// refuses as too deep for its traversal stack ([`AccelError::TooDeep`]) is not compared.
 pub fn scene_build(data: &[u8]) {
     let Some(scene) = parse_bundle(data) else {
         return;
     };
     check_scene(&scene);
-    let build = |kind| {
-        accel::build(kind, &scene)
-            .unwrap_or_else(|e| panic!("{kind:?} build failed on a parsed scene: {e}"))
+    let build = |kind| match accel::build(kind, &scene) {
+        Ok(a) => Some(a),
+        // A tree deeper than obvhs's traversal stack is refused, not a bug.
+        Err(AccelError::TooDeep(_)) if kind == BackendKind::Obvhs => None,
+        Err(e) => panic!("{kind:?} build failed on a parsed scene: {e}"),
     };
-    let (embree, obvhs) = (build(BackendKind::Embree), build(BackendKind::Obvhs));
+    let embree = build(BackendKind::Embree).expect("Embree has no depth limit");
+    let Some(obvhs) = build(BackendKind::Obvhs) else {
+        return;
+    };
     let comparable = rays::comparable(&scene);
     rays::check_backends(&scene, &*embree, &*obvhs, comparable);
     paths::check_paths(

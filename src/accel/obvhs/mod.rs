@@ -19,6 +19,9 @@
 //!   therefore padded before building (see `boxes::pad_boxes`, which also breaks the cost
 //!   ties that make obvhs's builder quadratic on identical boxes).
 //!
+//! obvhs's traversal stack has a fixed size, so a tree that could overflow it is refused
+//! after the build ([`AccelError::TooDeep`], see `stack_need`), never traversed.
+//!
 //! Hits are still computed on the caller's ray, so `t` is in units of `ray.dir` and
 //! `[tmin, tmax)` is honoured exactly.
 #![forbid(unsafe_code)]
@@ -205,6 +208,12 @@ impl ObvhsAccel {
         }
         let bvh = build_tree(&aabbs, params)?;
         drop(aabbs);
+        let need = stack_need(&bvh);
+        if need > TRAVERSAL_STACK {
+            return Err(AccelError::TooDeep(format!(
+                "the tree would need {need} traversal stack entries, more than the {TRAVERSAL_STACK} obvhs has (geometry nested over many scales); the embree backend has no such limit"
+            )));
+        }
         let ids: Vec<(u32, u32)> = bvh
             .primitive_indices
             .iter()
@@ -228,6 +237,42 @@ impl ObvhsAccel {
     pub fn primitive_count(&self) -> usize {
         self.prims.len()
     }
+}
+
+/// The traversal stack entries obvhs's CWBVH traversal holds safely: its stack is a
+/// fixed array of 32 (`TRAVERSAL_STACK_SIZE`, crate-private there) whose index is
+/// clamped at 31, so a push beyond 31 entries overwrites the top and a subtree is lost.
+const TRAVERSAL_STACK: u32 = 31;
+
+/// The most entries obvhs's traversal stack can hold at once, over every ray.
+///
+/// The traversal (`traverse!` and `ray_traverse_miss` alike) keeps one group per node:
+/// descending into one hit inner child of a node, it pushes the node's remaining hit
+/// inner children as one entry, which is popped before the traversal leaves the node's
+/// subtree. Inside a node's subtree the stack therefore holds at most one entry per
+/// ancestor with two or more inner children, and a ray that hits every box reaches that
+/// bound. This is not the tree's depth: a chain (nested spheres, one inner child per
+/// node) is as deep as it is long but needs no stack at all, and traverses correctly.
+/// obvhs's own `validate()` asserts the plain depth, so it would reject such chains
+/// (and panics rather than reporting): the measure is ours.
+fn stack_need(bvh: &CwBvh) -> u32 {
+    if bvh.nodes.is_empty() {
+        return 0;
+    }
+    let mut deepest = 0;
+    // (node, entries its ancestors can have on the stack), depth first without recursion.
+    let mut todo = vec![(0u32, 0u32)];
+    while let Some((i, above)) = todo.pop() {
+        deepest = deepest.max(above);
+        let node = &bvh.nodes[i as usize];
+        let inner = node.imask.count_ones();
+        let below = above + u32::from(inner >= 2);
+        // Inner children are stored contiguously from `child_base_idx`.
+        for k in 0..inner {
+            todo.push((node.child_base_idx + k, below));
+        }
+    }
+    deepest
 }
 
 /// Stack bytes reserved per primitive for [`build_tree`] (obvhs's recursion uses ~93 per

@@ -107,3 +107,88 @@ fn a_chain_of_nested_boxes_does_not_overflow_the_stack() {
         .join()
         .unwrap();
 }
+
+/// 110 rings of 32 triangles, ring `i` at scale `s = 10^8·0.7^i` on the cone
+/// `(cos a, sin a, 1)·s` around the eye (at the origin): detail nested over 17 orders of
+/// magnitude, all of it kept by the scene loader (`tests/cli.rs` renders the same as a
+/// `.scn`). Returns the scene and, per triangle of a ring, the direction from the eye
+/// through the interior of that triangle in every ring.
+fn nested_rings() -> (Scene, Vec<Vec3>) {
+    const RINGS: i32 = 110;
+    const PER_RING: usize = 32;
+    let angle = |j: usize| std::f32::consts::TAU * j as f32 / PER_RING as f32;
+    let mut positions = Vec::new();
+    for i in 0..RINGS {
+        let s = 1e8 * 0.7f32.powi(i);
+        for j in 0..PER_RING {
+            let c = Vec3::new(angle(j).cos(), angle(j).sin(), 1.0) * s;
+            positions.extend([c, c + Vec3::X * (0.2 * s), c + Vec3::Y * (0.2 * s)]);
+        }
+    }
+    let mut mesh = testscene::quad(Vec3::ZERO, Vec3::X, Vec3::Y);
+    mesh.triangles = (0..positions.len() as u32 / 3)
+        .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+        .collect();
+    mesh.positions = positions;
+    let mut scene = testscene::scene_with(vec![Shape::Mesh(mesh)]);
+    scene.camera.eye = Vec3::ZERO;
+    let dirs = (0..PER_RING)
+        .map(|j| Vec3::new(angle(j).cos() + 0.05, angle(j).sin() + 0.05, 1.0))
+        .collect();
+    (scene, dirs)
+}
+
+#[test]
+fn a_tree_deeper_than_the_traversal_stack_is_refused() {
+    // Each ring is a subtree beside the chain of smaller rings, so a ray through all of
+    // them keeps about one stack entry per level: 42 here, over obvhs's 31. Traversed
+    // anyway, rays from the eye through a triangle of every ring missed the nearest
+    // rings (lost subtrees) and reported a farther hit than brute force.
+    let (scene, dirs) = nested_rings();
+    match ObvhsAccel::build(&scene) {
+        Err(AccelError::TooDeep(msg)) => {
+            assert!(
+                msg.contains("traversal stack entries, more than the 31"),
+                "{msg}"
+            );
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(accel) => {
+            let brute = crate::accel::brute::BruteAccel::build(&scene).unwrap();
+            for (j, d) in dirs.iter().enumerate() {
+                let ray = Ray::new(Vec3::ZERO, *d);
+                let (a, b) = (accel.intersect(&ray), brute.intersect(&ray));
+                assert_eq!(a.map(|h| h.t), b.map(|h| h.t), "ray {j}");
+            }
+            panic!(
+                "a tree needing {} stack entries was built",
+                stack_need(&accel.bvh)
+            );
+        }
+    }
+}
+
+#[test]
+fn a_deep_chain_needs_no_stack() {
+    // Nested spheres make a chain one level per sphere: far deeper than 31 (obvhs's
+    // `validate()` asserts depth < 32), yet no ray ever pushes an entry.
+    let shapes = (0..1000)
+        .map(|i| {
+            Shape::Sphere(Sphere {
+                center: Vec3::ZERO,
+                radius: 1.003f32.powi(i),
+                material: 0,
+            })
+        })
+        .collect();
+    let accel = ObvhsAccel::build(&testscene::scene_with(shapes)).unwrap();
+    let mut depth = 0;
+    let mut todo = vec![(0u32, 0u32)];
+    while let Some((i, d)) = todo.pop() {
+        depth = depth.max(d);
+        let node = &accel.bvh.nodes[i as usize];
+        todo.extend((0..node.imask.count_ones()).map(|k| (node.child_base_idx + k, d + 1)));
+    }
+    assert!(depth > TRAVERSAL_STACK, "depth {depth}");
+    assert_eq!(stack_need(&accel.bvh), 0);
+}
