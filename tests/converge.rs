@@ -1,7 +1,8 @@
 //! `pathlight converge` end to end, on the bundled test scene at 32×24: the MIS error
 //! curve falls as 1/√spp, every config's efficiency is reported with the reference's
 //! noise subtracted, the rendered reference is the average of two halves, the plot is a
-//! real PNG, and bad inputs are refused.
+//! real PNG, and bad inputs are refused. The chapter's claims about the strategies are in
+//! `tests/chapter_claims.rs`.
 
 use clap::Parser;
 use pathlight::accel::{self, BackendKind};
@@ -197,16 +198,10 @@ fn mis_converges_as_one_over_sqrt_spp_and_the_plot_is_a_png() {
         // 1/√16 = 1/4 ideally; half of that drop is the least a converging curve gives.
         assert!(last < first / 2.0, "{}: {first} → {last}", c.config);
     }
-    // The chapter's implicit is the baseline and reaches its own error at exactly N.
+    // The chapter's implicit is the baseline when it is measured. (The chapter's claims
+    // about the strategies are tested in tests/chapter_claims.rs.)
     assert_eq!(study.baseline, Config::CHAPTER_IMPLICIT);
-    let own = study
-        .equal_quality
-        .iter()
-        .find(|e| e.config == Config::CHAPTER_IMPLICIT)
-        .unwrap();
-    assert!((own.reach.spp - f64::from(N)).abs() < 1e-9);
     assert_eq!(study.reference_rmse, Some(reference_rmse));
-    assert!(reference_rmse > 0.0 && reference_rmse < mis.points.last().unwrap().rmse / 4.0);
 
     // Efficiency at N: every config, the reference's noise subtracted in quadrature.
     let eff = study.efficiency_at(N);

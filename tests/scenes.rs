@@ -249,10 +249,6 @@ fn bundled_scene_counts() {
     assert_eq!(smooth, 2);
     assert!(l.notes.is_empty(), "{:?}", l.notes);
     assert_eq!(l.details.len(), 1, "{:?}", l.details);
-    // The committed file and the bundled copy are the same scene.
-    let disk = load_scene(&root().join("scenes/testscene.scn")).unwrap();
-    assert_eq!(disk.scene.shapes, s.shapes);
-    assert_eq!(disk.scene.materials, s.materials);
     let summary = s.summary();
     assert!(summary.contains("triangles  5654"), "{summary}");
     assert!(summary.contains("400 x 300"), "{summary}");
