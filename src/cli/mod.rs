@@ -59,6 +59,10 @@ pub enum Command {
         /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
         #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
         max_file_size: u64,
+        /// Also print the Embree library this binary runs (its version, from the
+        /// device) and the headers it was built with.
+        #[arg(short, long)]
+        verbose: bool,
     },
     /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
     /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
@@ -92,10 +96,18 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check {
             scene,
             max_file_size,
+            verbose,
         } => {
             let loaded = scene::load_or_bundled(scene.as_deref(), max_file_size)?;
             print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
+            if verbose {
+                let (major, minor, patch) = crate::accel::embree::library_version()?;
+                println!(
+                    "Embree {major}.{minor}.{patch} (the library this binary runs; built with the Embree {} headers)",
+                    crate::accel::embree::HEADERS_MAJOR
+                );
+            }
             Ok(())
         }
         Command::ScaleSeries { dir } => {

@@ -450,7 +450,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let t_build = Instant::now();
     let backend: Box<dyn accel::Accel> = match isa {
         Some(_) => Box::new(accel::embree::build_pinned(scene, isa)?),
-        None => accel::build(backend_kind, scene)?,
+        None => accel::build(backend_kind, scene)
+            .with_context(|| format!("{}: the {backend_kind} backend", loaded.source))?,
     };
     let build_time = t_build.elapsed();
 
