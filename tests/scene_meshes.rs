@@ -190,7 +190,7 @@ fn committed_bunny_obj_and_ply_agree() {
     };
     assert_eq!(obj.triangles.len(), 3674);
     assert_eq!(ply.triangles.len(), 3674);
-    // tobj's single index renumbers vertices, so compare the triangles' corner positions
+    // The OBJ loader numbers vertices in order of first use, so compare the triangles' corner positions
     // (same order). The OBJ has the package's decimals, the PLY their f32 rounding.
     for (a, b) in obj.triangles.iter().zip(&ply.triangles) {
         for k in 0..3 {

@@ -248,7 +248,9 @@ fn bundled_scene_counts() {
         .count();
     assert_eq!(smooth, 2);
     assert!(l.notes.is_empty(), "{:?}", l.notes);
-    assert_eq!(l.details.len(), 1, "{:?}", l.details);
+    // 'ambient', and the dwarf's material statements.
+    assert_eq!(l.details.len(), 2, "{:?}", l.details);
+    assert!(l.details[1].contains("'meshes/dwarf.obj': ignored 3 'mtllib' / 'usemtl'"));
     // The committed file and the bundled copy are the same scene.
     let disk = load_scene(&root().join("scenes/testscene.scn")).unwrap();
     assert_eq!(disk.scene.shapes, s.shapes);

@@ -53,6 +53,7 @@ pub fn dense_mesh(target: usize) -> MeshData {
         positions: Vec::with_capacity(20 * per_face),
         normals: Vec::new(),
         triangles: Vec::with_capacity(20 * n * n),
+        remarks: Vec::new(),
     };
     for f in faces {
         let [a, b, c] = f.map(|k| ico[k as usize]);

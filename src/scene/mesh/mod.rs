@@ -1,11 +1,13 @@
-//! Triangle meshes from OBJ (through `tobj`) and PLY (through `ply-rs-bw`) files, and the
-//! checks and placement that turn a file's triangles into a scene [`Mesh`].
+//! Triangle meshes from OBJ (a parser of its own) and PLY (through `ply-rs-bw`) files,
+//! polygons triangulated so that the triangles cover them exactly, and the checks and
+//! placement that turn a file's triangles into a scene [`Mesh`].
 //!
 //! Loaders read from bytes, so meshes can come from disk or from memory (the bundled scene).
 //! Errors are plain messages naming the mesh file; the `.scn` parser adds its `file:line`.
 
 mod obj;
 mod ply;
+mod polygon;
 
 use super::shape::Mesh;
 use crate::math::{Quat, Vec3};
@@ -19,6 +21,9 @@ pub struct MeshData {
     pub normals: Vec<Vec3>,
     /// Indices into `positions`, all in range.
     pub triangles: Vec<[u32; 3]>,
+    /// What the loader skipped or ignored (one line each, naming the file): worth
+    /// showing at verbose level.
+    pub remarks: Vec<String>,
 }
 
 /// A similarity transform `translate(t) · scale(s) · rotate(r)`.
@@ -166,13 +171,6 @@ pub fn place(
 /// is finite and its squared length does not underflow (the normal can be normalised).
 pub(crate) fn has_area(n: Vec3) -> bool {
     n.is_finite() && n.length_squared() > 0.0
-}
-
-/// Fan-triangulates a polygon `v0 v1 … vn` as `(v0, vi, vi+1)`.
-pub(crate) fn fan(poly: &[u32], out: &mut Vec<[u32; 3]>) {
-    for i in 1..poly.len().saturating_sub(1) {
-        out.push([poly[0], poly[i], poly[i + 1]]);
-    }
 }
 
 /// The 12-triangle mesh of the axis-aligned box with opposite corners `a` and `b` (in any

@@ -2,16 +2,22 @@
 //!
 //! Reads the `vertex` element's `x y z` (any numeric type, usually float or double) and
 //! optional `nx ny nz`, and the `face` element's `vertex_indices` (or `vertex_index`)
-//! list of any integer type; polygons are triangulated as fans. Other elements and
-//! properties are skipped.
+//! list of any integer type; polygons are triangulated (fans where convex, ear clipping
+//! where not). Other elements and properties are skipped.
+//!
+//! The header is read leniently before `ply-rs-bw` sees it: a line that starts with no
+//! PLY keyword (Blender 2.4 wrote its "Created by Blender" line without `comment`) and a
+//! comment that is not UTF-8 are handed on as empty comments, with a remark; the data
+//! after `end_header` stays strict.
 
-use super::{MeshData, fan};
+use super::MeshData;
+use super::polygon::Triangulator;
 use crate::math::Vec3;
 use ply_rs_bw::parser::{Parser, Reader};
 use ply_rs_bw::ply::{
     Encoding, Header, Property, PropertyAccess, PropertyAccessResult, PropertyType, ScalarType,
 };
-use std::io::Cursor;
+use std::io::{BufRead, Cursor, Read};
 
 /// One `vertex` element.
 #[derive(Default)]
@@ -101,17 +107,39 @@ impl PropertyAccess for Skip {
 
 /// Parses a PLY file.
 pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
+    let lenient = lenient_header(name, bytes)?;
+    let body = &bytes[lenient.len..];
+    // The plain bytes unless the header was rewritten (a chained reader is slower).
+    match &lenient.rewritten {
+        None => read(
+            name,
+            Reader::new(Cursor::new(bytes)),
+            body.len(),
+            lenient.remarks,
+        ),
+        Some(head) => {
+            let chained = Cursor::new(head.as_slice()).chain(Cursor::new(body));
+            read(name, Reader::new(chained), body.len(), lenient.remarks)
+        }
+    }
+}
+
+/// Reads the header and payload from `reader` (`body` bytes follow the header).
+fn read<R: BufRead>(
+    name: &str,
+    mut reader: Reader<R>,
+    body: usize,
+    remarks: Vec<String>,
+) -> Result<MeshData, String> {
     let err = |e: ply_rs_bw::parser::ParseError| {
         format!(
             "mesh '{name}': corrupt PLY file: {}",
             shorten(&e.to_string())
         )
     };
-    let mut reader = Reader::new(Cursor::new(bytes));
     let header = Parser::<Skip>::new()
         .read_header(&mut reader)
         .map_err(err)?;
-    check_declared_size(name, &header, bytes)?;
 
     let Some(vdef) = header.elements.get("vertex") else {
         return Err(format!(
@@ -131,7 +159,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
         .all(|p| vdef.properties.contains_key(*p));
     let Some(fdef) = header.elements.get("face") else {
         return Err(format!(
-            "mesh '{name}': no 'face' element (expected a PLY mesh with vertex and face elements)"
+            "mesh '{name}': no 'face' element, vertices only: a point cloud (expected a PLY mesh with vertex and face elements)"
         ));
     };
     if !fdef.properties.contains_key("vertex_indices")
@@ -141,6 +169,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
             "mesh '{name}': the face element has no vertex_indices list (expected 'property list uchar int vertex_indices')"
         ));
     }
+    check_declared_size(name, &header, body)?;
     if vdef.count > u32::MAX as usize {
         return Err(format!(
             "mesh '{name}': {} vertices (expected at most {})",
@@ -175,6 +204,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
         positions: Vec::with_capacity(vertices.len()),
         normals: Vec::new(),
         triangles: Vec::with_capacity(faces.len()),
+        remarks,
     };
     for (i, v) in vertices.iter().enumerate() {
         let p = Vec3::from_array(v.p);
@@ -189,6 +219,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
         data.normals = vertices.iter().map(|v| Vec3::from_array(v.n)).collect();
     }
     let n = data.positions.len();
+    let mut triangulator = Triangulator::default();
     for (i, f) in faces.iter().enumerate() {
         if f.bad {
             return Err(format!(
@@ -207,7 +238,9 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
                 "mesh '{name}': face {i} uses vertex {k}, out of range (the file has {n} vertices)"
             ));
         }
-        fan(idx, &mut data.triangles);
+        triangulator
+            .push(idx, &data.positions, &mut data.triangles)
+            .map_err(|e| format!("mesh '{name}': face {i} is {}", e.trim_start_matches("a ")))?;
     }
     Ok(data)
 }
@@ -216,12 +249,7 @@ pub(super) fn parse(name: &str, bytes: &[u8]) -> Result<MeshData, String> {
 /// anything is allocated for them: each element needs at least its fixed-size bytes
 /// (binary) or one digit and a separator per property (ASCII). The message gives the
 /// memory the declared counts would take.
-fn check_declared_size(name: &str, header: &Header, bytes: &[u8]) -> Result<(), String> {
-    const END: &[u8] = b"end_header";
-    let body = bytes
-        .windows(END.len())
-        .position(|w| w == END)
-        .map_or(0, |i| bytes.len() - (i + END.len()));
+fn check_declared_size(name: &str, header: &Header, body: usize) -> Result<(), String> {
     let size = |t: &ScalarType| match t {
         ScalarType::Char | ScalarType::UChar => 1u64,
         ScalarType::Short | ScalarType::UShort => 2,
@@ -257,6 +285,78 @@ fn check_declared_size(name: &str, header: &Header, bytes: &[u8]) -> Result<(), 
         "mesh '{name}': the header declares {nv} vertices and {nf} faces (about {} MiB in memory, at least {need} bytes of data) but the file has {body} bytes after the header (expected a complete PLY file)",
         estimate.div_ceil(1 << 20)
     ))
+}
+
+/// The header as `ply-rs-bw` should see it.
+struct LenientHeader {
+    /// Bytes up to and including the `end_header` line (all of them if there is none).
+    len: usize,
+    /// Those bytes with the lines it would refuse replaced by `comment`, if there were any.
+    rewritten: Option<Vec<u8>>,
+    remarks: Vec<String>,
+}
+
+/// Finds the header's end and hands on the lines after the first that start with no PLY
+/// keyword, or are comments that are not UTF-8 text, as empty comments (line numbers
+/// stay). A keyword line that is not UTF-8 text is an error naming its line.
+fn lenient_header(name: &str, bytes: &[u8]) -> Result<LenientHeader, String> {
+    const KEYWORDS: [&[u8]; 4] = [b"format", b"element", b"property", b"end_header"];
+    let mut rewritten: Option<Vec<u8>> = None;
+    let (mut start, mut line_no) = (0, 0);
+    let (mut free, mut first_free) = (0, 0);
+    let len = loop {
+        let Some(rel) = bytes[start..].iter().position(|&b| b == b'\n') else {
+            if let Some(out) = &mut rewritten {
+                out.extend_from_slice(&bytes[start..]);
+            }
+            break bytes.len();
+        };
+        let end = start + rel + 1;
+        line_no += 1;
+        let line = &bytes[start..end];
+        let word = line
+            .split(|b| b.is_ascii_whitespace())
+            .find(|w| !w.is_empty())
+            .unwrap_or_default();
+        let keep = if line_no == 1 || KEYWORDS.contains(&word) {
+            if std::str::from_utf8(line).is_err() {
+                return Err(format!(
+                    "mesh '{name}' line {line_no}: the header line is not UTF-8 text (expected a PLY header)"
+                ));
+            }
+            true
+        } else if word == b"comment" || word == b"obj_info" {
+            std::str::from_utf8(line).is_ok()
+        } else {
+            free += 1;
+            if first_free == 0 {
+                first_free = line_no;
+            }
+            false
+        };
+        if !keep && rewritten.is_none() {
+            rewritten = Some(bytes[..start].to_vec());
+        }
+        if let Some(out) = &mut rewritten {
+            out.extend_from_slice(if keep { line } else { b"comment\n" });
+        }
+        start = end;
+        if word == b"end_header" {
+            break end;
+        }
+    };
+    let mut remarks = Vec::new();
+    if free > 0 {
+        remarks.push(format!(
+            "mesh '{name}' line {first_free}: {free} header line{} without a PLY keyword taken as comments",
+            if free == 1 { "" } else { "s" }
+        ));
+    }
+    Ok(LenientHeader {
+        len,
+        rewritten,
+        remarks,
+    })
 }
 
 /// The library's message on one line, cut to a readable length (its parser errors

@@ -42,11 +42,7 @@ impl SceneParser<'_> {
                 numbers(cmd, args, &["r", "g", "b"], 3)?;
                 if !self.ambient_noted {
                     self.ambient_noted = true;
-                    let line = format!(
-                        "{}:{}: note: 'ambient' is ignored (a path tracer computes indirect light)",
-                        self.name, self.line
-                    );
-                    self.details.push(line);
+                    self.detail("'ambient' is ignored (a path tracer computes indirect light)");
                 }
                 Ok(())
             }
@@ -229,7 +225,10 @@ impl SceneParser<'_> {
                 "mesh file '{file}' is empty (expected an OBJ or PLY mesh)"
             ));
         }
-        let data = mesh::parse_mesh(file, &bytes)?;
+        let mut data = mesh::parse_mesh(file, &bytes)?;
+        for r in std::mem::take(&mut data.remarks) {
+            self.detail(&r);
+        }
         let placement = Placement {
             translation: Vec3::new(v[0], v[1], v[2]),
             scale: v[3],

@@ -182,6 +182,12 @@ impl SceneParser<'_> {
             .push(format!("{}:{}: note: {what}", self.name, self.line));
     }
 
+    /// A remark shown only at verbose level.
+    fn detail(&mut self, what: &str) {
+        self.details
+            .push(format!("{}:{}: note: {what}", self.name, self.line));
+    }
+
     fn finish(mut self) -> Result<LoadedScene, SceneError> {
         let Some((camera, _)) = self.camera else {
             return Err(SceneError::new(
