@@ -7,7 +7,7 @@
 //! as pbrt's and Mitsuba's sampling tests do.
 #![forbid(unsafe_code)]
 
-use crate::math::{Frame, Vec2, Vec3};
+use crate::math::{Frame, Vec3};
 use crate::sampler::{IndependentSampler, Sampler};
 use std::f64::consts::PI;
 
@@ -15,33 +15,36 @@ const THETA_BINS: usize = 20;
 const PHI_BINS: usize = 40;
 const SAMPLES: usize = 400_000;
 
-/// Asserts that `sample` (uniform numbers → unit direction) draws directions with the
-/// solid-angle density `pdf`, binned on `θ ∈ [0, theta_max]` around `axis` (the support
-/// of the density must lie inside that range; samples outside it fail the test).
+/// Asserts that `sample` (a sampler's numbers → unit direction) draws directions with the
+/// solid-angle density `pdf`, binned on `θ ∈ [0, theta_max]` around `axis`. Samples beyond
+/// `theta_max` fall into one more bin, expected to hold what the density leaves outside
+/// the range (`1 − ∫ pdf` over it): a sampler of a density whose support lies inside the
+/// range fails if it puts samples outside, and a sampler whose directions may leave the
+/// range (a mirrored microfacet normal below the surface) is tested on it.
 pub fn assert_direction_density(
-    sample: impl Fn(Vec2) -> Vec3,
+    mut sample: impl FnMut(&mut IndependentSampler) -> Vec3,
     pdf: impl Fn(Vec3) -> f32,
     axis: Vec3,
     theta_max: f64,
     what: &str,
 ) {
     let frame = Frame::from_z(axis);
-    let mut observed = vec![0f64; THETA_BINS * PHI_BINS];
+    let mut observed = vec![0f64; THETA_BINS * PHI_BINS + 1];
     let mut s = IndependentSampler::new(0x5eed, 0, 0);
     for _ in 0..SAMPLES {
-        let w = frame.to_local(sample(s.next_2d()));
+        let w = frame.to_local(sample(&mut s));
         let theta = (w.z.clamp(-1.0, 1.0) as f64).acos();
         let phi = (w.y as f64).atan2(w.x as f64).rem_euclid(2.0 * PI);
-        assert!(
-            theta <= theta_max * (1.0 + 1e-4),
-            "{what}: sample at θ = {theta} beyond {theta_max}"
-        );
+        if theta > theta_max * (1.0 + 1e-4) {
+            observed[THETA_BINS * PHI_BINS] += 1.0;
+            continue;
+        }
         let i = ((theta / theta_max * THETA_BINS as f64) as usize).min(THETA_BINS - 1);
         let j = ((phi / (2.0 * PI) * PHI_BINS as f64) as usize).min(PHI_BINS - 1);
         observed[i * PHI_BINS + j] += 1.0;
     }
-    let mut expected = vec![0f64; THETA_BINS * PHI_BINS];
-    const SUB: usize = 16;
+    let mut expected = vec![0f64; THETA_BINS * PHI_BINS + 1];
+    const SUB: usize = 32;
     for i in 0..THETA_BINS {
         for j in 0..PHI_BINS {
             let mut sum = 0.0;
@@ -62,6 +65,8 @@ pub fn assert_direction_density(
             expected[i * PHI_BINS + j] = sum * SAMPLES as f64;
         }
     }
+    let inside: f64 = expected.iter().sum();
+    expected[THETA_BINS * PHI_BINS] = (SAMPLES as f64 - inside).max(0.0);
     // Pool low-expectation bins (in order of expectation) until each pooled bin has ≥ 5.
     let mut order: Vec<usize> = (0..expected.len()).collect();
     order.sort_by(|&a, &b| expected[a].total_cmp(&expected[b]));
@@ -143,7 +148,7 @@ mod tests {
     fn detects_a_wrong_density() {
         // Cosine-weighted samples tested against the uniform-hemisphere density must fail.
         assert_direction_density(
-            crate::material::sample_cosine_hemisphere,
+            |s| crate::material::sample_cosine_hemisphere(s.next_2d()),
             |w| {
                 if w.z > 0.0 {
                     (1.0 / (2.0 * PI)) as f32

@@ -5,6 +5,7 @@
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film};
 use crate::integrator::{RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::material::Microfacet;
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::SamplerKind;
 use crate::scene::{self, LoadedScene};
@@ -52,6 +53,9 @@ pub enum Command {
         /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
         #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
         max_file_size: u64,
+        /// Make the scene's warnings (an albedo above 1, transmission) errors.
+        #[arg(long)]
+        strict: bool,
     },
     /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
     /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
@@ -106,6 +110,10 @@ pub struct RenderArgs {
     /// visible surface is bounce 0). Default 2.
     #[arg(long, value_name = "N")]
     pub rr_depth: Option<u32>,
+    /// The normal distribution of glossy materials (brdf lines with ks > 0): ggx, beckmann
+    /// or phong.
+    #[arg(long, default_value = "ggx", value_parser = parse_microfacet)]
+    pub microfacet: Microfacet,
     /// The ray-query backend: embree, obvhs (or brute, the slow test reference).
     #[arg(long, default_value = "embree", value_parser = parse_backend)]
     pub backend: BackendKind,
@@ -124,9 +132,13 @@ pub struct RenderArgs {
     /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
     #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
     pub max_file_size: u64,
-    /// No progress bar and no summary.
+    /// No progress bar and no summary (warnings are still printed).
     #[arg(short, long)]
     pub quiet: bool,
+    /// Make the scene's warnings (an albedo above 1, transmission) errors: nothing is
+    /// rendered.
+    #[arg(long)]
+    pub strict: bool,
     /// Also print the scene loader's minor remarks.
     #[arg(short, long)]
     pub verbose: bool,
@@ -167,6 +179,10 @@ fn parse_roulette(s: &str) -> Result<Roulette, String> {
     s.parse()
 }
 
+fn parse_microfacet(s: &str) -> Result<Microfacet, String> {
+    s.parse()
+}
+
 impl RenderArgs {
     /// The roulette the render uses: `--rr`, or the strategy's default.
     pub fn roulette(&self) -> Roulette {
@@ -187,6 +203,7 @@ impl Default for RenderArgs {
             sampler: SamplerKind::Sobol,
             roulette: None,
             rr_depth: None,
+            microfacet: Microfacet::Ggx,
             backend: BackendKind::Embree,
             seed: 0,
             threads: None,
@@ -194,6 +211,7 @@ impl Default for RenderArgs {
             height: None,
             max_file_size: scene::MAX_FILE_SIZE,
             quiet: false,
+            strict: false,
             verbose: false,
         }
     }
@@ -209,8 +227,10 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check {
             scene,
             max_file_size,
+            strict,
         } => {
             let loaded = scene::load_or_bundled(scene.as_deref(), max_file_size)?;
+            scene_warnings(&loaded, strict)?;
             print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
             Ok(())
@@ -257,6 +277,17 @@ fn file_size(s: &str) -> Result<u64, String> {
     n.checked_mul(1u64 << shift)
         .filter(|&b| b > 0)
         .ok_or_else(|| format!("'{s}' is not a positive size that fits in 64 bits"))
+}
+
+/// Prints the scene's warnings; under `--strict` the first one is the error instead.
+fn scene_warnings(loaded: &LoadedScene, strict: bool) -> Result<()> {
+    if strict && let Some(w) = loaded.warnings.first() {
+        bail!("{w} (refused under --strict)");
+    }
+    for w in &loaded.warnings {
+        eprintln!("{}:{}: warning: {}", w.file, w.line, w.message);
+    }
+    Ok(())
 }
 
 fn print_notes(loaded: &LoadedScene, verbose: bool) {
@@ -308,6 +339,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         film::check_output_path(o)?;
     }
     let mut loaded = scene::load_or_bundled(args.scene.as_deref(), args.max_file_size)?;
+    scene_warnings(&loaded, args.strict)?;
     if !args.quiet {
         print_notes(&loaded, args.verbose);
     }
@@ -378,6 +410,7 @@ fn run_render(args: &RenderArgs) -> Result<()> {
         sampler: args.sampler,
         roulette: args.roulette(),
         rr_depth: args.rr_depth.unwrap_or(THROUGHPUT_RR_START),
+        microfacet: args.microfacet,
         max_passes,
         seed: args.seed,
     };
@@ -441,10 +474,11 @@ fn print_summary(
     let secs = elapsed.as_secs_f64();
     let names: Vec<String> = outputs.iter().map(|o| o.display().to_string()).collect();
     eprintln!(
-        "{} ({} sampler, {} roulette) · {} · {} threads: {passes} passes in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {dropped} dropped samples → {}",
+        "{} ({} sampler, {} roulette, {} microfacet) · {} · {} threads: {passes} passes in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {dropped} dropped samples; {} paths ended below the surface → {}",
         args.integrator,
         args.sampler,
         args.roulette(),
+        args.microfacet,
         args.backend,
         threads,
         build_time.as_secs_f64(),
@@ -452,6 +486,7 @@ fn print_summary(
         rays.bounce,
         rays.shadow,
         rays.total() as f64 / secs.max(1e-9) / 1e6,
+        rays.below_surface,
         names.join(", ")
     );
 }

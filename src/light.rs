@@ -148,7 +148,7 @@ mod tests {
         // Directions n of the sampled point: uniform on the sphere, density 1/(4π) per sr.
         let l = light();
         chi2::assert_direction_density(
-            |u| (l.sample_area(u).p - l.center) / l.radius,
+            |s| (l.sample_area(s.next_2d()).p - l.center) / l.radius,
             |_| 1.0 / (4.0 * PI),
             Vec3::Z,
             std::f64::consts::PI,
@@ -164,7 +164,7 @@ mod tests {
         let wc = (l.center - p).normalize();
         let cos_max = (1.0 - l.radius * l.radius / (l.center - p).length_squared()).sqrt();
         chi2::assert_direction_density(
-            |u| l.sample_solid_angle(p, u).unwrap().wi,
+            |s| l.sample_solid_angle(p, s.next_2d()).unwrap().wi,
             |w| if w.dot(wc) >= cos_max { pdf } else { 0.0 },
             wc,
             (cos_max as f64).acos(),

@@ -11,6 +11,7 @@
 use crate::accel::Accel;
 use crate::film::Film;
 use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::material::Microfacet;
 use crate::math::Vec3;
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
@@ -28,6 +29,8 @@ pub struct RenderSettings {
     pub roulette: Roulette,
     /// First bounce of throughput roulette.
     pub rr_depth: u32,
+    /// The normal distribution of glossy materials.
+    pub microfacet: Microfacet,
     /// The most passes to render; `None` means until the observer stops it.
     pub max_passes: Option<u32>,
     /// Seed of every random stream.
@@ -35,13 +38,15 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
-    /// `strategy` with the default sampler (Sobol) and the strategy's default roulette.
+    /// `strategy` with the default sampler (Sobol), the strategy's default roulette and
+    /// GGX for glossy materials.
     pub fn new(strategy: Strategy, max_passes: Option<u32>, seed: u64) -> Self {
         RenderSettings {
             strategy,
             sampler: SamplerKind::default(),
             roulette: Roulette::default_for(strategy),
             rr_depth: THROUGHPUT_RR_START,
+            microfacet: Microfacet::default(),
             max_passes,
             seed,
         }
@@ -85,7 +90,7 @@ impl<F: FnMut(&Film, &PassReport) -> Control> PassObserver for F {
 pub struct RenderOutput {
     /// The accumulated image.
     pub film: Film,
-    /// Rays traced, by kind.
+    /// Rays traced, by kind (and paths ended below the surface, which are not errors).
     pub rays: RayCounts,
     /// Samples that came out NaN or infinite: dropped (each pixel's mean is over its
     /// finite samples) and counted.
@@ -104,7 +109,8 @@ pub fn render(
 ) -> RenderOutput {
     let (w, h) = (scene.width as usize, scene.height as usize);
     let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
-        .with_rr_depth(settings.rr_depth);
+        .with_rr_depth(settings.rr_depth)
+        .with_microfacet(settings.microfacet);
     let mut film = Film::new(w, h);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut rays = RayCounts::default();

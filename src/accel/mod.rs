@@ -28,6 +28,9 @@ pub enum AccelError {
     /// The Embree device reported an error.
     #[error("embree: {0}")]
     Embree(String),
+    /// The scene's light list disagrees with its emitters.
+    #[error("the scene's lights do not match its emitters: {0}")]
+    Lights(String),
     /// The scene is not something the backend can represent.
     #[error("cannot build the acceleration structure: {0}")]
     Unsupported(String),
@@ -91,8 +94,10 @@ impl FromStr for BackendKind {
     }
 }
 
-/// Builds the backend `kind` over `scene`.
+/// Builds the backend `kind` over `scene`, after checking that the scene's light list
+/// agrees with its emitters ([`Scene::check_lights`]).
 pub fn build(kind: BackendKind, scene: &Scene) -> Result<Box<dyn Accel>, AccelError> {
+    scene.check_lights().map_err(AccelError::Lights)?;
     Ok(match kind {
         BackendKind::Embree => Box::new(embree::EmbreeAccel::build(scene)?),
         BackendKind::Obvhs => Box::new(obvhs::ObvhsAccel::build(scene)?),

@@ -5,7 +5,8 @@
 //!   when the path happens to hit a light;
 //! * [`Strategy::Explicit`] — additionally connect every surface to a uniformly chosen
 //!   point on a light (next-event estimation), weighting the explicit and implicit light
-//!   contributions 0.5 each, as the chapter does;
+//!   contributions 0.5 each, as the chapter does (a light hit that next-event estimation
+//!   could not have produced — from inside the light — keeps weight 1);
 //! * [`Strategy::Mis`] — solid-angle light sampling and BRDF sampling combined with the
 //!   power heuristic.
 //!
@@ -134,7 +135,7 @@ impl FromStr for Strategy {
     }
 }
 
-/// Rays traced, by kind.
+/// Rays traced, by kind, and paths ended by a direction below the surface.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RayCounts {
     /// Camera rays.
@@ -143,6 +144,9 @@ pub struct RayCounts {
     pub bounce: u64,
     /// Shadow rays (occlusion queries of next-event estimation).
     pub shadow: u64,
+    /// Not rays: BRDF samples that pointed below the surface and ended their path (a
+    /// glossy lobe's mirrored direction, or an interpolated normal). Not an error.
+    pub below_surface: u64,
 }
 
 impl RayCounts {
@@ -157,5 +161,6 @@ impl AddAssign for RayCounts {
         self.primary += o.primary;
         self.bounce += o.bounce;
         self.shadow += o.shadow;
+        self.below_surface += o.below_surface;
     }
 }

@@ -15,7 +15,7 @@
 use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
 use crate::light::{Light, geometry_factor};
-use crate::material::Brdf;
+use crate::material::{Brdf, Microfacet};
 use crate::math::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{Scene, SphereLight, SurfacePoint};
@@ -32,6 +32,8 @@ pub struct PathTracer<'a> {
     roulette: Roulette,
     /// First bounce of throughput roulette.
     rr_depth: u32,
+    /// The normal distribution of glossy materials.
+    microfacet: Microfacet,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
     light_of_shape: Vec<Option<u32>>,
 }
@@ -54,6 +56,7 @@ impl<'a> PathTracer<'a> {
             strategy,
             roulette,
             rr_depth: super::THROUGHPUT_RR_START,
+            microfacet: Microfacet::default(),
             light_of_shape,
         }
     }
@@ -62,6 +65,13 @@ impl<'a> PathTracer<'a> {
     /// visible surface is bounce 0); no effect on the chapter's roulette.
     pub fn with_rr_depth(mut self, rr_depth: u32) -> Self {
         self.rr_depth = rr_depth;
+        self
+    }
+
+    /// The same tracer with glossy materials using the normal distribution `microfacet`
+    /// (GGX by default).
+    pub fn with_microfacet(mut self, microfacet: Microfacet) -> Self {
+        self.microfacet = microfacet;
         self
     }
 
@@ -86,7 +96,7 @@ impl<'a> PathTracer<'a> {
         let mut c = Vec3::ZERO;
         let mut bounce = 0u32;
         loop {
-            let brdf = mat.brdf();
+            let brdf = mat.brdf(self.microfacet);
             // Explicit light connection.
             match self.strategy {
                 Strategy::Implicit => {}
@@ -102,10 +112,13 @@ impl<'a> PathTracer<'a> {
             }
             // Extend the path.
             let n = p.ns;
-            let in_dir = brdf.sample(n, wo, sampler.next_2d()); // SampleBRDF
+            let in_dir = brdf.sample(n, wo, sampler); // SampleBRDF
             let cos = n.dot(in_dir);
             if cos <= 0.0 || in_dir.dot(p.ng) <= 0.0 {
-                break; // below the surface (possible with interpolated normals)
+                // Below the surface (a glossy lobe's mirrored direction, or an interpolated
+                // normal): the path ends, counted.
+                counts.below_surface += 1;
+                break;
             }
             let f = brdf.eval(n, wo, in_dir) * cos; // Kd · EvalScattering
             let pdf_brdf = brdf.pdf(n, wo, in_dir); // pdfBrdf
@@ -122,7 +135,9 @@ impl<'a> PathTracer<'a> {
             if let Some(le) = next_mat.emission {
                 let weight = match self.strategy {
                     Strategy::Implicit => 1.0,
-                    Strategy::Explicit => 0.5,
+                    // Half, where next-event estimation could have found this light too.
+                    Strategy::Explicit if self.nee_reaches(next_hit.geom, p.p) => 0.5,
+                    Strategy::Explicit => 1.0,
                     Strategy::Mis => {
                         let pdf_light = self.pdf_light_solid_angle(next_hit.geom, p.p);
                         power_heuristic(pdf_brdf, pdf_light)
@@ -223,6 +238,16 @@ impl<'a> PathTracer<'a> {
             }
             None => 0.0,
         }
+    }
+
+    /// True when next-event estimation from `from` can produce a hit on shape `geom`: it is
+    /// a light the light sampler knows and `from` lies outside it (from inside, no point of
+    /// the sphere faces `from`).
+    fn nee_reaches(&self, geom: u32, from: Vec3) -> bool {
+        self.light_of_shape[geom as usize].is_some_and(|i| {
+            let l = &self.scene.lights[i as usize];
+            (l.center - from).length_squared() > l.radius * l.radius
+        })
     }
 
     /// Shadow ray from `p` to the light point `l` through the backend's occlusion query.

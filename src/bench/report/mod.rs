@@ -351,6 +351,7 @@ mod tests {
                 primary: 200_000,
                 bounce: 300_000,
                 shadow: 500_000,
+                below_surface: 0,
             },
             time: times(300),
             work: None,

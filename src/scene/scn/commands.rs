@@ -206,6 +206,19 @@ impl SceneParser<'_> {
             m.ior = v[10];
             non_negative("brdf kt", m.kt)?;
             positive("brdf ior", m.ior)?;
+            if m.kt.max_element() > 0.0 {
+                self.warn(format!(
+                    "brdf kt ({} {} {}): transmission is not rendered (the surface reflects kd and ks only; expected kt = 0)",
+                    m.kt.x, m.kt.y, m.kt.z
+                ));
+            }
+        }
+        let albedo = m.kd + m.ks;
+        if albedo.max_element() > 1.0 {
+            self.warn(format!(
+                "brdf albedo kd + ks = ({} {} {}) is above 1 (the surface reflects more light than it receives and a closed scene's path weights can grow until they overflow; expected kd + ks <= 1 per channel)",
+                albedo.x, albedo.y, albedo.z
+            ));
         }
         self.set_material(m);
         Ok(())

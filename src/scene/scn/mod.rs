@@ -5,7 +5,9 @@
 //!                                     2^26 pixels (64 Mpixel) in all
 //! camera x y z ry [orientation]       eye, tan(vertical fov / 2); required
 //! ambient r g b                       ignored (a path tracer computes indirect light); noted
-//! brdf kd(3) ks(3) alpha [kt(3) ior]  the current material becomes Lambertian with albedo kd
+//! brdf kd(3) ks(3) alpha [kt(3) ior]  the current material: diffuse kd plus, when ks > 0, a
+//!                                     glossy microfacet lobe of colour ks and Phong exponent
+//!                                     alpha; kt and ior (transmission) are not rendered
 //! light r g b                         the current material emits radiance (r, g, b)
 //! sphere cx cy cz r                   a sphere (a light if the material emits)
 //! box cx cy cz dx dy dz               axis-aligned box from c to c + d (12 triangles)
@@ -20,7 +22,9 @@
 //! Shapes use the current material (before any `brdf`: Lambertian, Kd 0.5). Only spheres
 //! may be lights. Mesh files are found relative to the scene file's folder; their normals,
 //! if the file has any, give smooth shading, otherwise the mesh is flat shaded. Anything
-//! unexpected is a [`SceneError`]; non-fatal remarks are returned as notes.
+//! unexpected is a [`SceneError`]; non-fatal remarks are returned as notes, and what is
+//! probably a mistake (an albedo `kd + ks` above 1 in a channel, `kt > 0`) as warnings,
+//! which `--strict` turns into errors.
 
 mod args;
 mod commands;
@@ -51,6 +55,9 @@ pub struct LoadedScene {
     pub notes: Vec<String>,
     /// Remarks worth showing only at verbose level (e.g. "'ambient' is ignored").
     pub details: Vec<String>,
+    /// Probable mistakes that still render (an albedo above 1, transmission), each at its
+    /// `FILE:LINE`: printed as warnings, refused under `--strict`.
+    pub warnings: Vec<SceneError>,
     /// Where the scene came from: the path or name it was loaded under.
     pub source: String,
 }
@@ -109,6 +116,7 @@ pub fn parse_scene(
         lights: Vec::new(),
         notes: Vec::new(),
         details: Vec::new(),
+        warnings: Vec::new(),
         ambient_noted: false,
     };
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
@@ -144,6 +152,7 @@ struct SceneParser<'a> {
     lights: Vec<SphereLight>,
     notes: Vec<String>,
     details: Vec<String>,
+    warnings: Vec<SceneError>,
     ambient_noted: bool,
 }
 
@@ -180,6 +189,11 @@ impl SceneParser<'_> {
     fn note(&mut self, what: &str) {
         self.notes
             .push(format!("{}:{}: note: {what}", self.name, self.line));
+    }
+
+    fn warn(&mut self, what: String) {
+        self.warnings
+            .push(SceneError::new(self.name, self.line, what));
     }
 
     fn finish(mut self) -> Result<LoadedScene, SceneError> {
@@ -229,6 +243,7 @@ impl SceneParser<'_> {
             },
             notes: self.notes,
             details: self.details,
+            warnings: self.warnings,
             source: self.name.to_string(),
         })
     }

@@ -1,0 +1,219 @@
+//! Microfacet normal distributions: Phong, Beckmann and GGX, each with its Smith
+//! shadowing term and a sampling routine, following Walter et al. 2007 ("Microfacet Models
+//! for Refraction through Rough Surfaces") and, for GGX's visible normals, Heitz 2018
+//! ("Sampling the GGX Distribution of Visible Normals").
+//!
+//! The `.scn` file's `alpha` is a Phong exponent; Beckmann and GGX use the width
+//! `α = sqrt(2 / (alpha + 2))` (Walter et al.'s mapping), so the three have lobes of about
+//! the same size for the same `alpha`. Angles are given as the cosine and the squared sine
+//! with respect to the normal, so that world-space callers need no frame and that
+//! `tan²θ = sin²θ / cos²θ` stays accurate near the normal.
+#![forbid(unsafe_code)]
+
+use crate::math::{Vec2, Vec3};
+use std::f32::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+/// Which normal distribution glossy materials use (`--microfacet`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Microfacet {
+    /// Trowbridge–Reitz / GGX, sampled by its visible normals (the default).
+    #[default]
+    Ggx,
+    /// Beckmann–Spizzichino.
+    Beckmann,
+    /// Phong (Blinn's normalised cosine power), `alpha` its exponent.
+    Phong,
+}
+
+impl Microfacet {
+    /// Every distribution.
+    pub const ALL: [Microfacet; 3] = [Microfacet::Ggx, Microfacet::Beckmann, Microfacet::Phong];
+
+    /// The name used on the command line and in output summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            Microfacet::Ggx => "ggx",
+            Microfacet::Beckmann => "beckmann",
+            Microfacet::Phong => "phong",
+        }
+    }
+}
+
+impl fmt::Display for Microfacet {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Microfacet {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Microfacet::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                format!("unknown microfacet distribution '{s}' (expected ggx, beckmann or phong)")
+            })
+    }
+}
+
+/// A normal distribution of one roughness: `D`, Smith's `G1` and a sampler of reflected
+/// directions, all in a local frame whose +Z is the (shading) normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Distribution {
+    kind: Microfacet,
+    /// The Phong exponent (`alpha` of the `.scn` file).
+    exponent: f32,
+    /// Beckmann's and GGX's width, `sqrt(2 / (exponent + 2))`.
+    width: f32,
+}
+
+impl Distribution {
+    /// The distribution `kind` for the Phong exponent `exponent ≥ 0`.
+    pub fn new(kind: Microfacet, exponent: f32) -> Self {
+        Distribution {
+            kind,
+            exponent,
+            width: (2.0 / (exponent + 2.0)).sqrt(),
+        }
+    }
+
+    /// `D(m)` for a microfacet normal at `cos` (> 0 to be non-zero) and `sin2` (its squared
+    /// sine) from the normal, per unit solid angle of `m` (`∫ D cos dω = 1`).
+    pub fn d(&self, cos: f32, sin2: f32) -> f32 {
+        if cos <= 0.0 {
+            return 0.0;
+        }
+        match self.kind {
+            Microfacet::Phong => (self.exponent + 2.0) / (2.0 * PI) * cos.powf(self.exponent),
+            Microfacet::Beckmann => {
+                let a2 = self.width * self.width;
+                let c2 = cos * cos;
+                let e = (-sin2 / (c2 * a2)).exp();
+                // e > 0 bounds tan²θ by ~100 α², so c2² cannot underflow here.
+                if e == 0.0 {
+                    0.0
+                } else {
+                    e / (PI * a2 * c2 * c2)
+                }
+            }
+            Microfacet::Ggx => {
+                // α² / (π ((α² − 1) cos² + 1)²), written without the cancellation near
+                // the normal.
+                let a2 = self.width * self.width;
+                let t = a2 * cos * cos + sin2;
+                a2 / (PI * t * t)
+            }
+        }
+    }
+
+    /// Smith's shadowing `G1(v) = 1 / (1 + Λ(v))` for a direction at `cos` > 0 and `sin2`
+    /// from the normal (the caller checks that `v` is on the front of the microfacet).
+    /// Phong uses Beckmann's with its width, as Walter et al. suggest.
+    pub fn g1(&self, cos: f32, sin2: f32) -> f32 {
+        if cos <= 0.0 {
+            return 0.0;
+        }
+        let tan2 = sin2 / (cos * cos);
+        match self.kind {
+            Microfacet::Ggx => 2.0 / (1.0 + (1.0 + self.width * self.width * tan2).sqrt()),
+            Microfacet::Beckmann | Microfacet::Phong => {
+                if tan2 == 0.0 {
+                    return 1.0;
+                }
+                1.0 / (1.0 + beckmann_lambda(1.0 / (self.width * tan2.sqrt())))
+            }
+        }
+    }
+
+    /// A reflected direction for the local outgoing direction `wo` (unit), from two uniform
+    /// numbers: a microfacet normal `m` drawn from `D(m) cos θm` (Phong, Beckmann) or from
+    /// the normals visible from `wo` (GGX), and `wo` mirrored about it. The result may lie
+    /// below the surface; [`Distribution::pdf`] is its density everywhere.
+    pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let phi = 2.0 * PI * u.y;
+        let m = match self.kind {
+            Microfacet::Phong => {
+                // CDF of cos θm: 1 − cos^(e+2).
+                let cos = u.x.powf(1.0 / (self.exponent + 2.0));
+                let sin = (1.0 - cos * cos).max(0.0).sqrt();
+                Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+            }
+            Microfacet::Beckmann => {
+                let tan2 = -self.width * self.width * (1.0 - u.x).ln();
+                let cos = 1.0 / (1.0 + tan2).sqrt();
+                let sin = (tan2 / (1.0 + tan2)).sqrt();
+                Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+            }
+            Microfacet::Ggx => self.sample_visible_ggx(wo, u),
+        };
+        2.0 * wo.dot(m) * m - wo
+    }
+
+    /// Heitz 2018: a GGX normal visible from `wo` (`wo.z > 0`), by sampling the projected
+    /// area of a hemisphere in the stretched configuration.
+    fn sample_visible_ggx(&self, wo: Vec3, u: Vec2) -> Vec3 {
+        let a = self.width;
+        let vh = Vec3::new(a * wo.x, a * wo.y, wo.z).normalize();
+        let len2 = vh.x * vh.x + vh.y * vh.y;
+        let t1 = if len2 > 0.0 {
+            Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt()
+        } else {
+            Vec3::X
+        };
+        let t2 = vh.cross(t1);
+        let r = u.x.sqrt();
+        let phi = 2.0 * PI * u.y;
+        let p1 = r * phi.cos();
+        let s = 0.5 * (1.0 + vh.z);
+        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
+        Vec3::new(a * nh.x, a * nh.y, nh.z.max(0.0)).normalize()
+    }
+
+    /// Solid-angle density with which [`Distribution::sample`] returns `wi` for `wo` (both
+    /// local unit vectors; `wi` may be below the surface).
+    pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        let Some(h) = (wo + wi).try_normalize() else {
+            return 0.0;
+        };
+        // The microfacet normal that mirrors wo into wi, on the upper side.
+        let h = if h.z < 0.0 { -h } else { h };
+        let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
+        let wo_h = wo.dot(h);
+        match self.kind {
+            Microfacet::Phong | Microfacet::Beckmann => {
+                if wo_h == 0.0 {
+                    return 0.0;
+                }
+                self.d(cos, sin2) * cos / (4.0 * wo_h.abs())
+            }
+            Microfacet::Ggx => {
+                if wo.z <= 0.0 || wo_h <= 0.0 {
+                    return 0.0;
+                }
+                // D_wo(m) = G1(wo) (wo·m) D(m) / wo.z, times the mirror's 1 / (4 wo·m).
+                self.g1(wo.z, wo.x * wo.x + wo.y * wo.y) * self.d(cos, sin2) / (4.0 * wo.z)
+            }
+        }
+    }
+}
+
+/// Beckmann's Smith `Λ(a) = (erfc(a) e^{a²} · (−1) + 1 / (a √π)) · e^{−a²} / 2` with
+/// `a = 1 / (α tan θ)`, `erfc` from Abramowitz & Stegun 7.1.26 (absolute error below
+/// 1.5e-7), clamped at 0 where that error would make it negative.
+fn beckmann_lambda(a: f32) -> f32 {
+    if a > 6.0 {
+        // Λ < 1e-17.
+        return 0.0;
+    }
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    // erfc(a) · e^{a²}.
+    let erfc_scaled = t
+        * (0.254_829_6
+            + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))));
+    let lambda = 0.5 * (-a * a).exp() * (1.0 / (a * std::f32::consts::PI.sqrt()) - erfc_scaled);
+    lambda.max(0.0)
+}

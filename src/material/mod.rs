@@ -1,0 +1,268 @@
+//! Materials and the BRDF interface (eval / sample / pdf): the Lambertian BRDF, and the
+//! glossy BRDF `Kd/π + D·G·F / (4 |N·ωi| |N·ωo|)` of a material with `Ks > 0`.
+//!
+//! The integrator only talks to [`Brdf`]; [`Material::brdf`] picks the BRDF of a material.
+#![forbid(unsafe_code)]
+
+mod microfacet;
+#[cfg(test)]
+mod tests;
+
+pub use microfacet::{Distribution, Microfacet};
+
+use crate::math::{Frame, Vec3};
+use crate::sampler::Sampler;
+use std::f32::consts::PI;
+
+/// A material as the `.scn` file describes it.
+///
+/// `brdf kd ks alpha [kt ior]` sets the diffuse colour, the glossy colour and Phong
+/// exponent, and the (not rendered) transmission; `light r g b` sets `emission`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Diffuse albedo.
+    pub kd: Vec3,
+    /// Specular colour: the Fresnel reflectance at normal incidence (Schlick's `F0`).
+    pub ks: Vec3,
+    /// Phong exponent of the glossy lobe (mapped to a width for Beckmann and GGX).
+    pub alpha: f32,
+    /// Transmission colour (not rendered: a scene setting it is warned about).
+    pub kt: Vec3,
+    /// Index of refraction (not rendered, as `kt`).
+    pub ior: f32,
+    /// Emitted radiance; `Some` makes this a light.
+    pub emission: Option<Vec3>,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            kd: Vec3::splat(0.5),
+            ks: Vec3::ZERO,
+            alpha: 1.0,
+            kt: Vec3::ZERO,
+            ior: 1.0,
+            emission: None,
+        }
+    }
+}
+
+impl Material {
+    /// A Lambertian material of albedo `kd`.
+    pub fn diffuse(kd: Vec3) -> Self {
+        Material {
+            kd,
+            ..Material::default()
+        }
+    }
+
+    /// A glossy material: diffuse `kd`, specular `ks`, Phong exponent `alpha`.
+    pub fn glossy(kd: Vec3, ks: Vec3, alpha: f32) -> Self {
+        Material {
+            kd,
+            ks,
+            alpha,
+            ..Material::default()
+        }
+    }
+
+    /// An emitter of radiance `le`.
+    pub fn light(le: Vec3) -> Self {
+        Material {
+            kd: Vec3::ZERO,
+            emission: Some(le),
+            ..Material::default()
+        }
+    }
+
+    /// True when the material emits.
+    pub fn is_light(&self) -> bool {
+        self.emission.is_some()
+    }
+
+    /// The BRDF of this material, its glossy lobe shaped by `microfacet`: Lambertian when
+    /// `Ks = 0` (exactly the Lambertian path: same numbers drawn, same values).
+    pub fn brdf(&self, microfacet: Microfacet) -> SurfaceBrdf {
+        if self.ks == Vec3::ZERO {
+            SurfaceBrdf::Diffuse(Lambertian { kd: self.kd })
+        } else {
+            SurfaceBrdf::Glossy(Glossy::new(self.kd, self.ks, self.alpha, microfacet))
+        }
+    }
+}
+
+/// A BRDF seen from the integrator. Directions are unit vectors pointing away from the
+/// surface; `n` is the unit shading normal.
+pub trait Brdf {
+    /// `f(wo, wi)`, the BRDF itself, *without* the cosine: the chapter's
+    /// `Kd · EvalScattering(N, inDir)` (which includes `|N·inDir|`) divided by that cosine.
+    fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3;
+    /// Draws `wi` from (approximately) `f·cos` — `SampleBRDF` — taking its numbers from
+    /// `sampler` in a fixed order: the lobe choice (only when there are two lobes), then
+    /// the direction. The direction may lie below the surface (the path then ends).
+    fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut impl Sampler) -> Vec3;
+    /// Solid-angle density of [`Brdf::sample`] — `pdfBrdf`.
+    fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32;
+}
+
+/// The Lambertian BRDF `Kd / π`, sampled cosine-weighted.
+#[derive(Clone, Copy, Debug)]
+pub struct Lambertian {
+    pub kd: Vec3,
+}
+
+impl Brdf for Lambertian {
+    fn eval(&self, n: Vec3, _wo: Vec3, wi: Vec3) -> Vec3 {
+        if n.dot(wi) > 0.0 {
+            self.kd / PI
+        } else {
+            Vec3::ZERO
+        }
+    }
+
+    fn sample(&self, n: Vec3, _wo: Vec3, sampler: &mut impl Sampler) -> Vec3 {
+        Frame::from_z(n).to_world(sample_cosine_hemisphere(sampler.next_2d()))
+    }
+
+    fn pdf(&self, n: Vec3, _wo: Vec3, wi: Vec3) -> f32 {
+        (n.dot(wi)).max(0.0) / PI
+    }
+}
+
+/// Relative luminance (Rec. 709 weights) of a colour.
+fn luminance(c: Vec3) -> f32 {
+    c.dot(Vec3::new(0.2126, 0.7152, 0.0722))
+}
+
+/// A diffuse lobe `Kd/π` plus a microfacet lobe `D·G·F / (4 |N·ωi| |N·ωo|)` with Schlick's
+/// Fresnel (`F0 = Ks`) and separable Smith shadowing `G = G1(ωi) G1(ωo)`, in the shading
+/// normal's frame.
+///
+/// Sampling picks a lobe with probabilities proportional to the luminances of `Kd` and
+/// `Ks` and [`Brdf::pdf`] is the density of that mixture, so every strategy and MIS weight
+/// sees the density actually sampled.
+#[derive(Clone, Copy, Debug)]
+pub struct Glossy {
+    kd: Vec3,
+    ks: Vec3,
+    distribution: Distribution,
+    /// Probability of sampling the microfacet lobe (1 when `Kd = 0`).
+    p_specular: f32,
+}
+
+impl Glossy {
+    /// The BRDF of diffuse colour `kd`, specular colour `ks` (not zero) and Phong
+    /// exponent `alpha`, with the normal distribution `microfacet`.
+    pub fn new(kd: Vec3, ks: Vec3, alpha: f32, microfacet: Microfacet) -> Self {
+        let (ld, ls) = (luminance(kd), luminance(ks));
+        Glossy {
+            kd,
+            ks,
+            distribution: Distribution::new(microfacet, alpha),
+            p_specular: ls / (ld + ls),
+        }
+    }
+
+    /// The microfacet lobe alone, in the local frame (+Z the normal).
+    fn specular(&self, wo: Vec3, wi: Vec3) -> Vec3 {
+        if wo.z <= 0.0 || wi.z <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let h = (wo + wi).normalize();
+        let d = self.distribution.d(h.z, h.x * h.x + h.y * h.y);
+        let g = self.distribution.g1(wo.z, wo.x * wo.x + wo.y * wo.y)
+            * self.distribution.g1(wi.z, wi.x * wi.x + wi.y * wi.y);
+        let denom = 4.0 * wo.z * wi.z;
+        if denom == 0.0 {
+            return Vec3::ZERO;
+        }
+        let f = self.ks + (Vec3::ONE - self.ks) * (1.0 - wi.dot(h).clamp(0.0, 1.0)).powi(5);
+        f * (d * g / denom)
+    }
+
+    /// Density of the microfacet lobe's sampling, local frame.
+    fn specular_pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if wo.z <= 0.0 {
+            return 0.0;
+        }
+        self.distribution.pdf(wo, wi)
+    }
+}
+
+impl Brdf for Glossy {
+    fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+        let frame = Frame::from_z(n);
+        let diffuse = if n.dot(wi) > 0.0 {
+            self.kd / PI
+        } else {
+            Vec3::ZERO
+        };
+        diffuse + self.specular(frame.to_local(wo), frame.to_local(wi))
+    }
+
+    fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut impl Sampler) -> Vec3 {
+        let specular = self.p_specular >= 1.0 || sampler.next_1d() < self.p_specular;
+        let frame = Frame::from_z(n);
+        let u = sampler.next_2d();
+        if !specular {
+            return frame.to_world(sample_cosine_hemisphere(u));
+        }
+        let wo = frame.to_local(wo);
+        if wo.z <= 0.0 {
+            // Seen from below the shading normal the lobe reflects nothing: end the path.
+            return -n;
+        }
+        frame.to_world(self.distribution.sample(wo, u))
+    }
+
+    fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+        let frame = Frame::from_z(n);
+        let diffuse = n.dot(wi).max(0.0) / PI;
+        let specular = self.specular_pdf(frame.to_local(wo), frame.to_local(wi));
+        (1.0 - self.p_specular) * diffuse + self.p_specular * specular
+    }
+}
+
+/// The BRDF of a material: Lambertian, or glossy when `Ks > 0`.
+#[derive(Clone, Copy, Debug)]
+pub enum SurfaceBrdf {
+    /// `Ks = 0`.
+    Diffuse(Lambertian),
+    /// `Ks > 0`.
+    Glossy(Glossy),
+}
+
+impl Brdf for SurfaceBrdf {
+    #[inline]
+    fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
+        match self {
+            SurfaceBrdf::Diffuse(b) => b.eval(n, wo, wi),
+            SurfaceBrdf::Glossy(b) => b.eval(n, wo, wi),
+        }
+    }
+
+    #[inline]
+    fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut impl Sampler) -> Vec3 {
+        match self {
+            SurfaceBrdf::Diffuse(b) => b.sample(n, wo, sampler),
+            SurfaceBrdf::Glossy(b) => b.sample(n, wo, sampler),
+        }
+    }
+
+    #[inline]
+    fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
+        match self {
+            SurfaceBrdf::Diffuse(b) => b.pdf(n, wo, wi),
+            SurfaceBrdf::Glossy(b) => b.pdf(n, wo, wi),
+        }
+    }
+}
+
+/// Cosine-weighted direction about +Z, the chapter's `SampleLobe(N, sqrt(ξ1), 2πξ2)`:
+/// `cos θ = sqrt(ξ1)`, `φ = 2πξ2`. Density `cos θ / π`.
+pub fn sample_cosine_hemisphere(u: crate::math::Vec2) -> Vec3 {
+    let cos_t = u.x.sqrt();
+    let sin_t = (1.0 - u.x).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+}
