@@ -126,6 +126,66 @@ fn bad_scenes_exit_with_file_and_line() {
 }
 
 #[test]
+fn scene_warnings_are_errors_under_strict() {
+    let d = tmpdir();
+    let scene = d.path().join("bright.scn");
+    std::fs::write(
+        &scene,
+        "screen 4 3\ncamera 0 0 5 0.5\nlight 1 1 1\nsphere 0 0 9 1\nbrdf 0.8 0.8 0.8 0.3 0.3 0.3 10\nsphere 0 0 0 1\n",
+    )
+    .unwrap();
+    let s = scene.to_str().unwrap();
+    // A warning with FILE:LINE, and the render goes on (even with --quiet).
+    let out = run(&["render", s, "-o", "a.png", "--spp", "1", "-q"], d.path());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("bright.scn:5: warning: brdf albedo kd + ks"),
+        "{err}"
+    );
+    assert!(d.path().join("a.png").exists());
+    // --strict: one line, non-zero, nothing rendered; `check` alike.
+    let out = run(
+        &["render", s, "-o", "b.png", "--spp", "1", "--strict"],
+        d.path(),
+    );
+    assert_one_line_error(&out, "bright.scn:5: brdf albedo kd + ks");
+    assert!(!d.path().join("b.png").exists());
+    assert!(run(&["check", s], d.path()).status.success());
+    let out = run(&["check", s, "--strict"], d.path());
+    assert_one_line_error(&out, "bright.scn:5: brdf albedo kd + ks");
+}
+
+#[test]
+fn microfacet_is_chosen_and_reported() {
+    let d = tmpdir();
+    let scene = repo("scenes/glossy.scn");
+    let out = run(
+        &[
+            "render",
+            scene.to_str().unwrap(),
+            "-o",
+            "g.png",
+            "--spp",
+            "1",
+            "--width",
+            "16",
+            "--height",
+            "12",
+            "--microfacet",
+            "beckmann",
+        ],
+        d.path(),
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("beckmann microfacet"), "{err}");
+    assert!(err.contains("paths ended below the surface"), "{err}");
+    let out = run(&["render", "--microfacet", "cook"], d.path());
+    assert_one_line_error(&out, "unknown microfacet distribution 'cook'");
+}
+
+#[test]
 fn renders_outputs_and_checkpoints() {
     let d = tmpdir();
     let out = run(

@@ -319,19 +319,38 @@ fn block_stats(
         .collect()
 }
 
+/// The glossy test scene (`scenes/glossy.scn`) at `width × height`.
+fn glossy_scene(width: u32, height: u32) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glossy.scn");
+    let mut scene = pathlight::scene::load_scene(&path).unwrap().scene;
+    scene.width = width;
+    scene.height = height;
+    scene
+}
+
 #[test]
 fn strategies_converge_to_the_same_image() {
     let mut scene = pathlight::scene::bundled_test_scene().scene;
     scene.width = 96;
     scene.height = 72;
-    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
-    let passes = 256;
+    assert_strategies_agree(&scene, 256);
+}
+
+#[test]
+fn strategies_converge_to_the_same_image_with_glossy_materials() {
+    assert_strategies_agree(&glossy_scene(96, 72), 256);
+}
+
+/// The block χ² test: every pair of strategies gives the same 8×8 block means within their
+/// σ over `passes` independent passes.
+fn assert_strategies_agree(scene: &Scene, passes: u32) {
+    let accel = accel::build(BackendKind::Embree, scene).unwrap();
     // A different seed per strategy keeps the estimates independent, so the variance of a
     // difference is the sum of the two variances.
     let stats: Vec<_> = Strategy::ALL
         .iter()
         .enumerate()
-        .map(|(i, &s)| block_stats(&scene, accel.as_ref(), s, passes, 100 + i as u64))
+        .map(|(i, &s)| block_stats(scene, accel.as_ref(), s, passes, 100 + i as u64))
         .collect();
     for a in 0..3 {
         for b in a + 1..3 {
@@ -408,8 +427,13 @@ fn embree_and_obvhs_give_matching_images() {
     let mut scene = pathlight::scene::bundled_test_scene().scene;
     scene.width = 100;
     scene.height = 75;
-    let a = render_image(&scene, BackendKind::Embree, Strategy::Explicit, 16, 2);
-    let b = render_image(&scene, BackendKind::Obvhs, Strategy::Explicit, 16, 2);
+    assert_backends_match(&scene);
+    assert_backends_match(&glossy_scene(100, 75));
+}
+
+fn assert_backends_match(scene: &Scene) {
+    let a = render_image(scene, BackendKind::Embree, Strategy::Explicit, 16, 2);
+    let b = render_image(scene, BackendKind::Obvhs, Strategy::Explicit, 16, 2);
     let n = a.len();
     // Float noise between two intersection routines moves a pixel by ~1e-6; a path that
     // resolves differently moves it by at least one sample's share (≥ 1e-3 here).
@@ -441,4 +465,65 @@ fn embree_and_obvhs_give_matching_images() {
         "{differing} of {n} pixels differ"
     );
     assert!(mad < 0.005 * mean, "mean absolute difference {mad}");
+}
+
+/// A floor of albedo `rho` through the centre of a sphere light (radiance `le`, radius 2);
+/// the camera, inside the light, looks down at the floor. Every direction above a floor
+/// point inside the light reaches the light's inside, so the radiance there is exactly
+/// `rho · le`; next-event estimation finds no point of the light facing it.
+fn inside_light(le: f32, rho: f32, floor: Material) -> Scene {
+    let mut scene = analytic(le, 2.0, 0.0, rho);
+    scene.camera.eye = Vec3::new(0.0, 0.0, 1.0);
+    scene.materials[0] = floor;
+    scene
+}
+
+#[test]
+fn explicit_weighs_light_hits_from_inside_the_light_one() {
+    let (le, rho) = (3.0, 0.6);
+    let scene = inside_light(le, rho, Material::diffuse(Vec3::splat(rho)));
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    for strategy in Strategy::ALL {
+        for roulette in Roulette::ALL {
+            let est = estimate(&scene, accel.as_ref(), strategy, roulette, 20_000);
+            assert_unbiased(
+                &format!("inside the light {strategy} {roulette}"),
+                est,
+                (rho * le) as f64,
+            );
+        }
+    }
+}
+
+#[test]
+fn directions_below_a_glossy_surface_end_paths_and_are_counted() {
+    // A rough GGX floor (Ks = 1, exponent 0: width 1) seen from above mirrors part of its
+    // sampled normals below the surface; those paths end, counted apart from dropped samples.
+    let scene = inside_light(3.0, 0.0, Material::glossy(Vec3::ZERO, Vec3::ONE, 0.0));
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    let tracer = PathTracer::new(
+        &scene,
+        accel.as_ref(),
+        Strategy::Implicit,
+        Roulette::Throughput,
+    );
+    let mut counts = RayCounts::default();
+    let n = 10_000u64;
+    for pass in 0..n {
+        let mut s = IndependentSampler::new(SEED, 0, pass);
+        let j = s.next_2d();
+        let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
+        let l = tracer.radiance(&ray, &mut s, &mut counts);
+        assert!(l.is_finite());
+    }
+    // Seen head-on, GGX's visible normals are distributed as D cos, whose CDF in θ is
+    // tan²θ / (α² + tan²θ): with α = 1 half of them lie beyond 45° and mirror the ray below
+    // the floor. Binomial: σ = √(n/4) = 50.
+    let below = counts.below_surface as f64;
+    println!("below the surface: {below} of {n}");
+    assert!(
+        (below - n as f64 / 2.0).abs() < 4.0 * 50.0,
+        "{below} of {n} below"
+    );
+    assert_eq!(counts.bounce + counts.below_surface, n);
 }

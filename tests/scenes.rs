@@ -412,3 +412,46 @@ fn a_fifo_as_mesh_or_scene_is_refused_without_reading() {
         assert!(msg.contains(want), "{msg}");
     }
 }
+
+#[test]
+fn albedo_above_one_and_transmission_are_warnings_at_their_line() {
+    let l = parse_ok(
+        "screen 8 6\ncamera 0 0 5 0.5\nbrdf 0.5 0.5 0.5 0.5 0.5 0.5 10\nbrdf 0.6 0.5 0.5 0.5 0.4 0.4 10\nbrdf 1.2 0.1 0.1 0 0 0 0\nbrdf 0.5 0.5 0.5 0 0 0 0 0.2 0.2 0.2 1.5\nsphere 0 0 0 1\n",
+    );
+    let at: Vec<(usize, &str)> = l
+        .warnings
+        .iter()
+        .map(|w| (w.line, w.message.as_str()))
+        .collect();
+    // Line 3 sums to exactly 1 per channel: no warning.
+    assert_eq!(at.len(), 3, "{at:?}");
+    assert_eq!(at[0].0, 4);
+    assert!(
+        at[0].1.contains("kd + ks = (1.1 0.9 0.9) is above 1"),
+        "{at:?}"
+    );
+    assert_eq!(at[1].0, 5);
+    assert!(at[1].1.contains("(1.2 0.1 0.1)"), "{at:?}");
+    assert_eq!(at[2].0, 6);
+    assert!(at[2].1.contains("transmission is not rendered"), "{at:?}");
+    assert!(l.warnings[0].to_string().starts_with("t.scn:4: "));
+}
+
+#[test]
+fn glossy_brdf_lines_set_ks_and_alpha() {
+    let l =
+        parse_ok("screen 8 6\ncamera 0 0 5 0.5\nbrdf 0.2 0.3 0.4 0.5 0.4 0.3 50\nsphere 0 0 0 1\n");
+    let m = l.scene.materials[0];
+    assert_eq!(m.ks, Vec3::new(0.5, 0.4, 0.3));
+    assert_eq!(m.alpha, 50.0);
+    assert!(l.warnings.is_empty());
+}
+
+#[test]
+fn the_glossy_scene_loads_without_warnings() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/glossy.scn");
+    let l = load_scene(&path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(l.warnings.is_empty(), "{:?}", l.warnings);
+    let glossy = l.scene.materials.iter().filter(|m| m.ks != Vec3::ZERO);
+    assert_eq!(glossy.count(), 2);
+}

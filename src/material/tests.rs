@@ -191,20 +191,25 @@ fn albedo_sampled(b: &Glossy, wo: Vec3, n: usize) -> (f64, f64) {
     (mean, (var / n as f64).sqrt())
 }
 
-/// The same albedo by the midpoint rule on a (cos θ, φ) grid of `k × 4k` cells.
+/// The same albedo by the midpoint rule on a (θ, φ) grid of `k × 4k` cells (uniform in θ,
+/// so that a lobe about the normal spans many cells).
 fn albedo_quadrature(b: &Glossy, wo: Vec3, k: usize) -> f64 {
+    let (dt, dp) = (0.5 * PI64 / k as f64, 2.0 * PI64 / (4 * k) as f64);
     let mut sum = 0.0;
     for i in 0..k {
-        let z = (i as f64 + 0.5) / k as f64;
-        let r = (1.0 - z * z).sqrt();
+        let t = (i as f64 + 0.5) * dt;
+        let (sin, cos) = t.sin_cos();
         for j in 0..4 * k {
-            let phi = 2.0 * PI64 * (j as f64 + 0.5) / (4 * k) as f64;
-            let wi = Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
-            sum += b.eval(Vec3::Z, wo, wi).y as f64 * z;
+            let phi = (j as f64 + 0.5) * dp;
+            let wi = Vec3::new(
+                (sin * phi.cos()) as f32,
+                (sin * phi.sin()) as f32,
+                cos as f32,
+            );
+            sum += b.eval(Vec3::Z, wo, wi).y as f64 * cos * sin;
         }
     }
-    // Cell area in (cos θ, φ): (1/k)(2π/4k).
-    sum * 2.0 * PI64 / (4 * k * k) as f64
+    sum * dt * dp
 }
 
 #[test]

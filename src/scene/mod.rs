@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod bundled;
+mod emitters;
 mod error;
 pub(crate) mod icosahedron;
 pub mod mesh;
@@ -168,63 +169,6 @@ impl Scene {
             material: shape.material(),
             geom: hit.geom,
         }
-    }
-
-    /// Checks that the light sampler knows every emitter: each shape whose material emits
-    /// is a sphere listed once in [`Scene::lights`], with the sphere's centre and radius and
-    /// the material's radiance, and every light is such a shape. Next-event estimation
-    /// would otherwise miss light that BRDF sampling finds, or find light that is not there.
-    pub fn check_lights(&self) -> Result<(), String> {
-        let mut listed = vec![false; self.shapes.len()];
-        for (i, l) in self.lights.iter().enumerate() {
-            let Some(shape) = self.shapes.get(l.shape as usize) else {
-                return Err(format!(
-                    "light {i} names shape {}, which does not exist",
-                    l.shape
-                ));
-            };
-            if std::mem::replace(&mut listed[l.shape as usize], true) {
-                return Err(format!("shape {} is listed as a light twice", l.shape));
-            }
-            let emission = self
-                .materials
-                .get(shape.material() as usize)
-                .and_then(|m| m.emission);
-            match (shape, emission) {
-                (Shape::Sphere(s), Some(le)) => {
-                    if s.center != l.center || s.radius != l.radius {
-                        return Err(format!(
-                            "light {i} does not match the sphere (shape {}) it names",
-                            l.shape
-                        ));
-                    }
-                    if le != l.radiance {
-                        return Err(format!(
-                            "light {i} has radiance {} but its sphere's material emits {le}",
-                            l.radiance
-                        ));
-                    }
-                }
-                _ => {
-                    return Err(format!(
-                        "light {i} names shape {}, which is not an emitting sphere",
-                        l.shape
-                    ));
-                }
-            }
-        }
-        for (k, shape) in self.shapes.iter().enumerate() {
-            let emits = self
-                .materials
-                .get(shape.material() as usize)
-                .is_some_and(Material::is_light);
-            if emits && !listed[k] {
-                return Err(format!(
-                    "shape {k} emits light but is not in the scene's light list (only listed spheres can be sampled as lights)"
-                ));
-            }
-        }
-        Ok(())
     }
 
     /// Axis-aligned bounds of everything in the scene, as (min, max).
