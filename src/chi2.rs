@@ -100,6 +100,7 @@ pub fn assert_direction_density(
     }
     let dof = (dof - 1) as f64;
     let limit = limit(dof);
+    println!("{what}: χ² = {chi2:.1} over {dof} dof (limit {limit:.1})");
     assert!(
         chi2 < limit,
         "{what}: χ² = {chi2:.1} over {dof} dof exceeds {limit:.1} (p < 1e-4)"

@@ -72,7 +72,8 @@ fn microfacet_sampling_matches_its_pdf_chi2() {
 
 #[test]
 fn glossy_mixture_sampling_matches_its_pdf_chi2() {
-    // Both lobes, the lobe choice included, about a tilted shading normal.
+    // Both lobes, the lobe choice included, about a tilted shading normal; the upper
+    // hemisphere binned and the rest in the outside bin, as below.
     let n = Vec3::new(0.3, 0.2, 0.9).normalize();
     let wo = Frame::from_z(n).to_world(at_degrees(60.0));
     for kind in Microfacet::ALL {
@@ -81,7 +82,7 @@ fn glossy_mixture_sampling_matches_its_pdf_chi2() {
             |s| brdf.sample(n, wo, s),
             |wi| brdf.pdf(n, wo, wi),
             n,
-            PI64,
+            std::f64::consts::FRAC_PI_2,
             &format!("{kind} mixture"),
         );
     }
