@@ -9,7 +9,7 @@ use pathlight::accel::{self, Accel, BackendKind};
 use pathlight::camera::Camera;
 use pathlight::film::Film;
 use pathlight::integrator::{PathTracer, RayCounts, Roulette, Strategy};
-use pathlight::material::Material;
+use pathlight::material::{Brdf, Material, Microfacet};
 use pathlight::math::{Quat, Vec3};
 use pathlight::render::{self, Control, PassReport, RenderSettings};
 use pathlight::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
@@ -526,4 +526,43 @@ fn directions_below_a_glossy_surface_end_paths_and_are_counted() {
         "{below} of {n} below"
     );
     assert_eq!(counts.bounce + counts.below_surface, n);
+}
+
+#[test]
+fn glossy_floor_converges_to_its_quadrature_with_every_strategy() {
+    // The analytic scene with a glossy floor: the camera looks straight down, so the
+    // lobe's peak points at the light overhead. Light reaches the centre point only
+    // directly, so its radiance is Le ∫_cone f(n, wi) cos θ dωi, integrated here by the
+    // midpoint rule on 400 × 400 (θ, φ) cells of the cone (error far below the σ tested).
+    let (le, r, d) = (4.0f32, 1.5f32, 3.0f32);
+    let material = Material::glossy(Vec3::splat(0.3), Vec3::splat(0.5), 20.0);
+    let mut scene = analytic(le, r, d, 0.0);
+    scene.materials[0] = material;
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    let theta_max = (r / d).asin() as f64;
+    for kind in Microfacet::ALL {
+        let brdf = material.brdf(kind);
+        let k = 400;
+        let (dt, dp) = (theta_max / k as f64, 2.0 * std::f64::consts::PI / k as f64);
+        let mut sum = 0.0;
+        for i in 0..k {
+            let t = (i as f64 + 0.5) * dt;
+            for j in 0..k {
+                let p = (j as f64 + 0.5) * dp;
+                let wi = Vec3::new(
+                    (t.sin() * p.cos()) as f32,
+                    (t.sin() * p.sin()) as f32,
+                    t.cos() as f32,
+                );
+                sum += brdf.eval(Vec3::Z, Vec3::Z, wi).y as f64 * t.cos() * t.sin();
+            }
+        }
+        let expected = le as f64 * sum * dt * dp;
+        for strategy in Strategy::ALL {
+            let tracer = PathTracer::new(&scene, accel.as_ref(), strategy, Roulette::Throughput)
+                .with_microfacet(kind);
+            let est = estimate_with(tracer, &scene, 100_000);
+            assert_unbiased(&format!("glossy floor {kind} {strategy}"), est, expected);
+        }
+    }
 }
