@@ -15,7 +15,8 @@
 //!   progressive rendering, `--time`, and resuming to more passes all keep working.
 //!
 //! Integrators draw their numbers in a fixed order per path vertex (after the pixel
-//! jitter: light choice, light point, roulette, BRDF direction), each
+//! jitter: light choice, light point, roulette, lobe choice — only at a surface with both a
+//! diffuse and a glossy lobe —, BRDF direction), each
 //! [`Sampler::next_1d`] / [`Sampler::next_2d`] call taking the next *dimension slot*. The
 //! Sobol sampler gives every slot its own scramble, so the first vertices get well
 //! stratified numbers and no two slots are correlated.
