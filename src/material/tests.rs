@@ -281,7 +281,7 @@ fn a_lobe_choice_is_drawn_only_with_two_lobes() {
 fn specular_lobe_albedo_is_at_most_one() {
     // Kd = 0, Ks = 1 (Fresnel 1): the single-scattering albedo ∫ D G / (4 cos θo) dωi ≤ 1
     // from every angle. Phong with Beckmann's shadowing (Walter et al.'s pairing) gains
-    // energy at grazing angles below exponent ~20 (1.23 at exponent 1, 89°), so it is
+    // energy at grazing angles below exponent ~20 (1.15 at exponent 1, 85°), so it is
     // held to this from exponent 20 on; the README says so. The 400 × 1600 midpoint grid
     // is within 1e-4 of the integral for these lobes (exponent ≤ 100).
     for kind in Microfacet::ALL {
