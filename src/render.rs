@@ -11,6 +11,7 @@
 use crate::accel::Accel;
 use crate::film::Film;
 use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::material::Microfacet;
 use crate::math::Vec3;
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
@@ -29,6 +30,8 @@ pub struct RenderSettings {
     pub roulette: Roulette,
     /// First bounce of throughput roulette.
     pub rr_depth: u32,
+    /// The normal distribution of glossy materials.
+    pub microfacet: Microfacet,
     /// The first pass to render (a shard or a resumed render starts later than 0).
     pub first_pass: u32,
     /// The pass to stop before (exclusive); `None` means until the observer stops it.
@@ -38,13 +41,15 @@ pub struct RenderSettings {
 }
 
 impl RenderSettings {
-    /// `strategy` with the default sampler (Sobol) and the strategy's default roulette.
+    /// `strategy` with the default sampler (Sobol), the strategy's default roulette and
+    /// GGX for glossy materials.
     pub fn new(strategy: Strategy, max_passes: Option<u32>, seed: u64) -> Self {
         RenderSettings {
             strategy,
             sampler: SamplerKind::default(),
             roulette: Roulette::default_for(strategy),
             rr_depth: THROUGHPUT_RR_START,
+            microfacet: Microfacet::default(),
             first_pass: 0,
             max_passes,
             seed,
@@ -62,7 +67,7 @@ impl RenderSettings {
         if self.roulette == Roulette::Throughput {
             m.insert("rr_depth".into(), self.rr_depth.to_string());
         }
-        m.insert("materials".into(), "lambertian".into());
+        m.insert("microfacet".into(), self.microfacet.to_string());
         m.insert("layers".into(), "none".into());
         m
     }
@@ -105,7 +110,7 @@ impl<F: FnMut(&Film, &PassReport) -> Control> PassObserver for F {
 pub struct RenderOutput {
     /// The accumulated image.
     pub film: Film,
-    /// Rays traced, by kind.
+    /// Rays traced, by kind (and paths ended below the surface, which are not errors).
     pub rays: RayCounts,
     /// Samples of this render that came out NaN, infinite or too large: dropped (each pixel's mean is over its
     /// finite samples) and counted.
@@ -141,7 +146,8 @@ pub fn render_into(
     let (w, h) = (scene.width as usize, scene.height as usize);
     assert_eq!((film.width(), film.height()), (w, h), "film size");
     let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
-        .with_rr_depth(settings.rr_depth);
+        .with_rr_depth(settings.rr_depth)
+        .with_microfacet(settings.microfacet);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut rays = RayCounts::default();
     let mut dropped = 0u64;

@@ -63,6 +63,9 @@ pub enum Command {
         /// device) and the headers it was built with.
         #[arg(short, long)]
         verbose: bool,
+        /// Make the scene's warnings (an albedo above 1, transmission) errors.
+        #[arg(long)]
+        strict: bool,
     },
     /// Write the benchmark scale series (the test room with a dense mesh of about 5k,
     /// 100k, 1M and 4M triangles) as `.scn` + binary PLY files.
@@ -97,8 +100,10 @@ pub fn run(cli: Cli) -> Result<()> {
             scene,
             max_file_size,
             verbose,
+            strict,
         } => {
             let loaded = scene::load_or_bundled(scene.as_deref(), max_file_size)?;
+            scene_warnings(&loaded, strict)?;
             print_notes(&loaded, true);
             println!("{}", loaded.scene.summary());
             if verbose {
@@ -128,6 +133,17 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(args) => crate::bench::run(&args),
         Command::Converge(args) => crate::converge::run(&args),
     }
+}
+
+/// Prints the scene's warnings; under `--strict` the first one is the error instead.
+fn scene_warnings(loaded: &LoadedScene, strict: bool) -> Result<()> {
+    if strict && let Some(w) = loaded.warnings.first() {
+        bail!("{w} (refused under --strict)");
+    }
+    for w in &loaded.warnings {
+        eprintln!("{}:{}: warning: {}", w.file, w.line, w.message);
+    }
+    Ok(())
 }
 
 fn print_notes(loaded: &LoadedScene, verbose: bool) {

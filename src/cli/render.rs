@@ -13,11 +13,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{file_size, image_side, positive};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard, resolve_shard, shard_range};
-use super::{DEFAULT_SPP, print_notes, report_dropped};
+use super::{DEFAULT_SPP, print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film, StateHeader, StateReader};
 use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::material::Microfacet;
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::SamplerKind;
 use crate::scene;
@@ -57,6 +58,10 @@ pub struct RenderArgs {
     /// visible surface is bounce 0). Default 2.
     #[arg(long, value_name = "N")]
     pub rr_depth: Option<u32>,
+    /// The normal distribution of glossy materials (brdf lines with ks > 0): ggx (the
+    /// default), beckmann or phong.
+    #[arg(long, value_parser = parse_from_str::<Microfacet>)]
+    pub microfacet: Option<Microfacet>,
     /// The ray-query backend: embree (the default), obvhs (or brute, the slow test
     /// reference).
     #[arg(long, value_parser = parse_from_str::<BackendKind>)]
@@ -101,11 +106,12 @@ pub struct RenderArgs {
     /// unless --state names another file. With --spp, a whole render goes on to N passes.
     #[arg(long, value_name = "STATE")]
     pub resume: Option<PathBuf>,
-    /// Make dropped (NaN, infinite) samples an error: the image is still written, the
-    /// exit status is non-zero.
+    /// Make the scene's warnings (an albedo above 1, transmission) errors (nothing is
+    /// rendered), and dropped (NaN, infinite) samples too (the image is still written, the
+    /// exit status is non-zero).
     #[arg(long)]
     pub strict: bool,
-    /// No progress bar and no summary.
+    /// No progress bar and no summary (warnings are still printed).
     #[arg(short, long)]
     pub quiet: bool,
     /// Also print the scene loader's minor remarks.
@@ -125,6 +131,7 @@ impl Default for RenderArgs {
             sampler: None,
             roulette: None,
             rr_depth: None,
+            microfacet: None,
             backend: None,
             isa: None,
             seed: None,
@@ -239,6 +246,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             "--rr-depth applies to throughput roulette only (this render uses {roulette} roulette)"
         );
     }
+    let microfacet = pick(
+        "--microfacet",
+        args.microfacet,
+        setting("microfacet"),
+        Microfacet::default,
+    )?;
     let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
         THROUGHPUT_RR_START
     })?;
@@ -272,6 +285,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         _ => None,
     };
     let mut loaded = scene::load_or_bundled(scene_path.as_deref(), args.max_file_size)?;
+    scene_warnings(&loaded, args.strict)?;
     if !args.quiet {
         print_notes(&loaded, args.verbose);
     }
@@ -407,6 +421,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         sampler,
         roulette,
         rr_depth,
+        microfacet,
         first_pass: first,
         max_passes: target.as_ref().map(|t| t.end),
         seed,
@@ -532,7 +547,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             _ => format!("{passes} passes"),
         };
         eprintln!(
-            "{strategy} ({sampler} sampler, {roulette} roulette) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {} dropped samples → {}",
+            "{strategy} ({sampler} sampler, {roulette} roulette, {microfacet} microfacet) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {} dropped samples; {} paths ended below the surface → {}",
             pool.current_num_threads(),
             build_time.as_secs_f64(),
             rays.primary,
@@ -540,6 +555,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             rays.shadow,
             rays.total() as f64 / secs.max(1e-9) / 1e6,
             out.film.dropped(),
+            rays.below_surface,
             if names.is_empty() {
                 "nothing written".to_string()
             } else {

@@ -6,6 +6,7 @@
 #![forbid(unsafe_code)]
 
 mod bundled;
+mod emitters;
 mod error;
 mod hash;
 pub(crate) mod icosahedron;
