@@ -6,6 +6,7 @@ mod args;
 mod merge;
 mod plan;
 mod render;
+mod resolve;
 
 pub use merge::MergeArgs;
 pub use plan::ShardSpec;

@@ -12,12 +12,13 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{file_size, image_side, positive};
-use super::plan::{ShardSpec, parse_pass_range, parse_shard, resolve_shard, shard_range};
-use super::{DEFAULT_SPP, print_notes, report_dropped, scene_warnings};
+use super::plan::{ShardSpec, parse_pass_range, parse_shard};
+use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
+use super::{print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film, StateHeader, StateReader};
-use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::integrator::{Roulette, Strategy};
 use crate::material::Microfacet;
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::SamplerKind;
@@ -156,57 +157,6 @@ fn parse_from_str<T: FromStr<Err = String>>(s: &str) -> Result<T, String> {
     s.parse()
 }
 
-/// A flag's value, the value saved in the state being resumed, or the default; a flag that
-/// contradicts the state is an error.
-fn pick<T>(
-    flag: &str,
-    given: Option<T>,
-    saved: Option<&str>,
-    default: impl FnOnce() -> T,
-) -> Result<T>
-where
-    T: FromStr + PartialEq + std::fmt::Display,
-    T::Err: std::fmt::Display,
-{
-    match saved {
-        None => Ok(given.unwrap_or_else(default)),
-        Some(s) => {
-            let saved: T = s
-                .parse()
-                .map_err(|e| anyhow::anyhow!("the state's {flag} setting: {e}"))?;
-            match given {
-                Some(g) if g != saved => bail!(
-                    "{flag} {g} differs from the resumed state's {saved} (a resumed render keeps its settings)"
-                ),
-                _ => Ok(saved),
-            }
-        }
-    }
-}
-
-/// What the state header says about the backend: its name and, for Embree, what may
-/// change its rounding (version, instruction set, CPU features).
-fn backend_info(kind: BackendKind, isa: Option<Isa>) -> std::collections::BTreeMap<String, String> {
-    let mut m = std::collections::BTreeMap::new();
-    m.insert("backend".into(), kind.name().into());
-    if kind == BackendKind::Embree {
-        m.insert("embree".into(), accel::embree::version());
-        match isa {
-            Some(i) => {
-                m.insert("isa".into(), i.name().into());
-            }
-            None => {
-                m.insert("isa".into(), UNPINNED.into());
-                m.insert("cpu".into(), accel::embree::cpu_features());
-            }
-        }
-    }
-    m
-}
-
-/// How a state names an unpinned instruction set.
-const UNPINNED: &str = "unpinned";
-
 /// Runs `pathlight render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
     for (flag, v) in [("--time", args.time), ("--state-every", args.state_every)] {
@@ -221,62 +171,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         None => None,
     };
     let saved = resumed.as_ref().map(|r| r.header().clone());
-    let setting = |k: &str| {
-        saved
-            .as_ref()
-            .and_then(|h| h.settings.get(k).map(String::as_str))
-    };
-    let strategy = pick(
-        "--integrator",
-        args.integrator,
-        setting("integrator"),
-        || Strategy::Mis,
-    )?;
-    let sampler = pick(
-        "--sampler",
-        args.sampler,
-        setting("sampler"),
-        SamplerKind::default,
-    )?;
-    let roulette = pick("--rr", args.roulette, setting("roulette"), || {
-        Roulette::default_for(strategy)
-    })?;
-    if args.rr_depth.is_some() && roulette != Roulette::Throughput {
-        bail!(
-            "--rr-depth applies to throughput roulette only (this render uses {roulette} roulette)"
-        );
-    }
-    let microfacet = pick(
-        "--microfacet",
-        args.microfacet,
-        setting("microfacet"),
-        Microfacet::default,
-    )?;
-    let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
-        THROUGHPUT_RR_START
-    })?;
-    let backend_kind = pick(
-        "--backend",
-        args.backend,
-        saved
-            .as_ref()
-            .and_then(|h| h.backend.get("backend").map(String::as_str)),
-        || BackendKind::Embree,
-    )?;
-    let saved_isa = saved.as_ref().and_then(|h| h.backend.get("isa").cloned());
-    let isa = match (args.isa, saved_isa.as_deref()) {
-        (given, None) => given,
-        (None, Some(UNPINNED)) => None,
-        (Some(i), Some(UNPINNED)) => {
-            bail!("--isa {i} differs from the resumed state's unpinned instruction set")
-        }
-        (given, Some(s)) => Some(pick("--isa", given, Some(s), || Isa::Sse2)?),
-    };
-    if isa.is_some() && backend_kind != BackendKind::Embree {
-        bail!("--isa pins Embree's instruction set; this render uses the {backend_kind} backend");
-    }
-    let seed_text = saved.as_ref().map(|h| h.seed.to_string());
-    let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
+    let Chosen {
+        strategy,
+        sampler,
+        roulette,
+        rr_depth,
+        microfacet,
+        backend: backend_kind,
+        isa,
+        seed,
+    } = choose(args, saved.as_ref())?;
 
     // The scene: the argument, or the one the resumed state names.
     let scene_path = match (&args.scene, &saved) {
@@ -320,70 +224,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     }
 
-    // Which passes: (first pass to render, target range, total) — target `None` while a
-    // --time-only render has no end.
-    let (film, first, target, total) = match resumed {
-        Some(r) => {
-            let h = r.header().clone();
-            let held = r.passes().ranges().to_vec();
-            let start = h.target[0];
-            let end_held = match held.as_slice() {
-                [] => start,
-                [one] if one.start == start => one.end,
-                _ => bail!(
-                    "{}: holds passes {} — not one range from the start of its target {}..{}; merge it instead",
-                    r.path().display(),
-                    r.passes(),
-                    h.target[0],
-                    h.target[1]
-                ),
-            };
-            let whole = h.target == [0, h.total_passes];
-            let (target, total) = match args.spp {
-                // A whole render resumed with only --time goes on until the time is up.
-                None if whole && args.time.is_some() => (None, 0),
-                None => (Some(h.target_range()), h.total_passes),
-                Some(n) if whole => {
-                    if n < end_held {
-                        bail!("--spp {n}: the state already holds {end_held} passes");
-                    }
-                    (Some(0..n), n)
-                }
-                Some(_) => bail!(
-                    "--spp changes the length of whole renders only; this state is passes {}..{} of {}",
-                    h.target[0],
-                    h.target[1],
-                    h.total_passes
-                ),
-            };
-            (r.into_film()?, end_held, target, total)
-        }
-        None => {
-            let film = Film::new(scene.width as usize, scene.height as usize);
-            if let Some(r) = &args.passes {
-                let total = args.spp.unwrap_or(r.end);
-                if r.end > total {
-                    bail!(
-                        "--passes {}..{} goes past the render's {total} passes (--spp)",
-                        r.start,
-                        r.end
-                    );
-                }
-                (film, r.start, Some(r.clone()), total)
-            } else if let Some(spec) = args.shard {
-                let total = args.spp.unwrap_or(DEFAULT_SPP);
-                let (i, k) = resolve_shard(spec, args.shard_count, |v| std::env::var(v).ok())?;
-                let r = shard_range(i, k, total)?;
-                (film, r.start, Some(r), total)
-            } else {
-                match (args.spp, args.time) {
-                    (Some(n), _) => (film, 0, Some(0..n), n),
-                    (None, Some(_)) => (film, 0, None, 0),
-                    (None, None) => (film, 0, Some(0..DEFAULT_SPP), DEFAULT_SPP),
-                }
-            }
-        }
-    };
+    let Plan {
+        film,
+        first,
+        target,
+        total,
+    } = plan(args, resumed, scene.width as usize, scene.height as usize)?;
 
     let partial = args.passes.is_some() || args.shard.is_some();
     let outputs: Vec<PathBuf> = if !args.outputs.is_empty() {
@@ -565,23 +411,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     report_dropped(&out.film, args.strict)
 }
-
-/// The scene as a state header names it: its absolute path (so a resume from another
-/// folder finds it), or `bundled`.
-fn scene_name(path: Option<&Path>) -> String {
-    path.map_or_else(
-        || BUNDLED.to_string(),
-        |p| {
-            std::fs::canonicalize(p)
-                .unwrap_or_else(|_| p.to_path_buf())
-                .display()
-                .to_string()
-        },
-    )
-}
-
-/// How a state names the bundled scene.
-const BUNDLED: &str = "bundled";
 
 fn progress_bar(quiet: bool, passes: Option<u32>) -> ProgressBar {
     if quiet {

@@ -22,6 +22,7 @@ mod accum;
 mod diff;
 mod io;
 mod state;
+mod state_read;
 #[cfg(test)]
 mod tests;
 
@@ -33,9 +34,9 @@ pub use accum::{
 pub use diff::{DEFAULT_DIFF_THRESHOLD, DiffStats, block_means, diff, diff_with_threshold, rmse};
 pub use io::{check_output_path, linear_to_srgb, read_image, srgb_to_linear, write_image};
 pub use state::{
-    STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, StateReader, check_state_path,
-    write_state,
+    STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, check_state_path, write_state,
 };
+pub use state_read::StateReader;
 
 /// Errors from writing, reading or comparing images. File errors name the file.
 #[derive(Debug, thiserror::Error)]

@@ -1,6 +1,7 @@
 //! State files: what a damaged, truncated or foreign file gets.
 
 use super::*;
+use crate::film::StateReader;
 use crate::math::Vec3;
 
 fn header(w: usize, h: usize) -> StateHeader {

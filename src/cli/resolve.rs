@@ -1,0 +1,256 @@
+//! What a render is: its settings (flags, or the resumed state's) and which passes it
+//! covers (the whole render, a range, a shard, or the rest of a resumed one).
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::path::Path;
+use std::str::FromStr;
+
+use anyhow::{Result, bail};
+
+use super::DEFAULT_SPP;
+use super::plan::{resolve_shard, shard_range};
+use super::render::RenderArgs;
+use crate::accel::embree::Isa;
+use crate::accel::{self, BackendKind};
+use crate::film::{Film, StateHeader, StateReader};
+use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::material::Microfacet;
+use crate::sampler::SamplerKind;
+
+/// A flag's value, the value saved in the state being resumed, or the default; a flag that
+/// contradicts the state is an error.
+pub(super) fn pick<T>(
+    flag: &str,
+    given: Option<T>,
+    saved: Option<&str>,
+    default: impl FnOnce() -> T,
+) -> Result<T>
+where
+    T: FromStr + PartialEq + std::fmt::Display,
+    T::Err: std::fmt::Display,
+{
+    match saved {
+        None => Ok(given.unwrap_or_else(default)),
+        Some(s) => {
+            let saved: T = s
+                .parse()
+                .map_err(|e| anyhow::anyhow!("the state's {flag} setting: {e}"))?;
+            match given {
+                Some(g) if g != saved => bail!(
+                    "{flag} {g} differs from the resumed state's {saved} (a resumed render keeps its settings)"
+                ),
+                _ => Ok(saved),
+            }
+        }
+    }
+}
+
+/// What the state header says about the backend: its name and, for Embree, what may
+/// change its rounding (version, instruction set, CPU features).
+pub(super) fn backend_info(kind: BackendKind, isa: Option<Isa>) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    m.insert("backend".into(), kind.name().into());
+    if kind == BackendKind::Embree {
+        m.insert("embree".into(), accel::embree::version());
+        match isa {
+            Some(i) => {
+                m.insert("isa".into(), i.name().into());
+            }
+            None => {
+                m.insert("isa".into(), UNPINNED.into());
+                m.insert("cpu".into(), accel::embree::cpu_features());
+            }
+        }
+    }
+    m
+}
+
+/// How a state names an unpinned instruction set.
+const UNPINNED: &str = "unpinned";
+
+/// The scene as a state header names it: its absolute path (so a resume from another
+/// folder finds it), or `bundled`.
+pub(super) fn scene_name(path: Option<&Path>) -> String {
+    path.map_or_else(
+        || BUNDLED.to_string(),
+        |p| {
+            std::fs::canonicalize(p)
+                .unwrap_or_else(|_| p.to_path_buf())
+                .display()
+                .to_string()
+        },
+    )
+}
+
+/// How a state names the bundled scene.
+pub(super) const BUNDLED: &str = "bundled";
+
+/// The image-changing settings of a render.
+pub(super) struct Chosen {
+    pub strategy: Strategy,
+    pub sampler: SamplerKind,
+    pub roulette: Roulette,
+    pub rr_depth: u32,
+    pub microfacet: Microfacet,
+    pub backend: BackendKind,
+    pub isa: Option<Isa>,
+    pub seed: u64,
+}
+
+/// The flags' settings, or those of the state being resumed (`saved`).
+pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<Chosen> {
+    let setting = |k: &str| saved.and_then(|h| h.settings.get(k).map(String::as_str));
+    let strategy = pick(
+        "--integrator",
+        args.integrator,
+        setting("integrator"),
+        || Strategy::Mis,
+    )?;
+    let sampler = pick(
+        "--sampler",
+        args.sampler,
+        setting("sampler"),
+        SamplerKind::default,
+    )?;
+    let roulette = pick("--rr", args.roulette, setting("roulette"), || {
+        Roulette::default_for(strategy)
+    })?;
+    if args.rr_depth.is_some() && roulette != Roulette::Throughput {
+        bail!(
+            "--rr-depth applies to throughput roulette only (this render uses {roulette} roulette)"
+        );
+    }
+    let microfacet = pick(
+        "--microfacet",
+        args.microfacet,
+        setting("microfacet"),
+        Microfacet::default,
+    )?;
+    let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
+        THROUGHPUT_RR_START
+    })?;
+    let backend_kind = pick(
+        "--backend",
+        args.backend,
+        saved.and_then(|h| h.backend.get("backend").map(String::as_str)),
+        || BackendKind::Embree,
+    )?;
+    let saved_isa = saved.and_then(|h| h.backend.get("isa").cloned());
+    let isa = match (args.isa, saved_isa.as_deref()) {
+        (given, None) => given,
+        (None, Some(UNPINNED)) => None,
+        (Some(i), Some(UNPINNED)) => {
+            bail!("--isa {i} differs from the resumed state's unpinned instruction set")
+        }
+        (given, Some(s)) => Some(pick("--isa", given, Some(s), || Isa::Sse2)?),
+    };
+    if isa.is_some() && backend_kind != BackendKind::Embree {
+        bail!("--isa pins Embree's instruction set; this render uses the {backend_kind} backend");
+    }
+    let seed_text = saved.map(|h| h.seed.to_string());
+    let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
+
+    Ok(Chosen {
+        strategy,
+        sampler,
+        roulette,
+        rr_depth,
+        microfacet,
+        backend: backend_kind,
+        isa,
+        seed,
+    })
+}
+
+/// Which passes a render covers.
+pub(super) struct Plan {
+    /// The film to render into (a resumed state's, or a new one).
+    pub film: Film,
+    /// The first pass to render.
+    pub first: u32,
+    /// The passes asked for; `None` while a `--time`-only render has no end.
+    pub target: Option<Range<u32>>,
+    /// Passes of the whole render.
+    pub total: u32,
+}
+
+/// The pass plan of `args`, continuing `resumed` if given, for a `width × height` film.
+pub(super) fn plan(
+    args: &RenderArgs,
+    resumed: Option<StateReader>,
+    width: usize,
+    height: usize,
+) -> Result<Plan> {
+    // Which passes: (first pass to render, target range, total) — target `None` while a
+    // --time-only render has no end.
+    let (film, first, target, total) = match resumed {
+        Some(r) => {
+            let h = r.header().clone();
+            let held = r.passes().ranges().to_vec();
+            let start = h.target[0];
+            let end_held = match held.as_slice() {
+                [] => start,
+                [one] if one.start == start => one.end,
+                _ => bail!(
+                    "{}: holds passes {} — not one range from the start of its target {}..{}; merge it instead",
+                    r.path().display(),
+                    r.passes(),
+                    h.target[0],
+                    h.target[1]
+                ),
+            };
+            let whole = h.target == [0, h.total_passes];
+            let (target, total) = match args.spp {
+                // A whole render resumed with only --time goes on until the time is up.
+                None if whole && args.time.is_some() => (None, 0),
+                None => (Some(h.target_range()), h.total_passes),
+                Some(n) if whole => {
+                    if n < end_held {
+                        bail!("--spp {n}: the state already holds {end_held} passes");
+                    }
+                    (Some(0..n), n)
+                }
+                Some(_) => bail!(
+                    "--spp changes the length of whole renders only; this state is passes {}..{} of {}",
+                    h.target[0],
+                    h.target[1],
+                    h.total_passes
+                ),
+            };
+            (r.into_film()?, end_held, target, total)
+        }
+        None => {
+            let film = Film::new(width, height);
+            if let Some(r) = &args.passes {
+                let total = args.spp.unwrap_or(r.end);
+                if r.end > total {
+                    bail!(
+                        "--passes {}..{} goes past the render's {total} passes (--spp)",
+                        r.start,
+                        r.end
+                    );
+                }
+                (film, r.start, Some(r.clone()), total)
+            } else if let Some(spec) = args.shard {
+                let total = args.spp.unwrap_or(DEFAULT_SPP);
+                let (i, k) = resolve_shard(spec, args.shard_count, |v| std::env::var(v).ok())?;
+                let r = shard_range(i, k, total)?;
+                (film, r.start, Some(r), total)
+            } else {
+                match (args.spp, args.time) {
+                    (Some(n), _) => (film, 0, Some(0..n), n),
+                    (None, Some(_)) => (film, 0, None, 0),
+                    (None, None) => (film, 0, Some(0..DEFAULT_SPP), DEFAULT_SPP),
+                }
+            }
+        }
+    };
+
+    Ok(Plan {
+        film,
+        first,
+        target,
+        total,
+    })
+}

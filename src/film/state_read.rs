@@ -1,0 +1,249 @@
+//! Reading render state files: the header first (checked against the file's size), then
+//! the data streamed into a film with both checksums verified.
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use super::accum::{DroppedAt, Film, PassSet, PixelSums};
+use super::state::{
+    DROPPED_BYTES, MAX_HEADER_BYTES, PIXEL_BYTES, STATE_FORMAT_VERSION, STATE_MAGIC, StateError,
+    StateHeader, TRAILER_BYTES, invalid,
+};
+
+/// An open state file whose header has been read and checked; [`StateReader::add_into`]
+/// streams its data into a film.
+pub struct StateReader {
+    path: PathBuf,
+    header: StateHeader,
+    passes: PassSet,
+    file: BufReader<File>,
+    /// BLAKE3 of every byte read so far (for the trailer).
+    whole: blake3::Hasher,
+}
+
+impl StateReader {
+    /// Opens `path` and reads its header: the magic, the version, a parseable header whose
+    /// pass ranges are sound, and a file size that matches the header exactly.
+    pub fn open(path: &Path) -> Result<StateReader, StateError> {
+        let io_err = |source| StateError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let meta = std::fs::metadata(path).map_err(io_err)?;
+        if !meta.is_file() {
+            return Err(invalid(path, "not a regular file"));
+        }
+        let mut file = BufReader::new(File::open(path).map_err(io_err)?);
+        let mut whole = blake3::Hasher::new();
+        let mut magic = [0u8; 8];
+        let not_state = || invalid(path, "not a pathlight render state (no PLSTATE header)");
+        file.read_exact(&mut magic).map_err(|_| not_state())?;
+        if &magic != STATE_MAGIC {
+            return Err(not_state());
+        }
+        let mut len = [0u8; 4];
+        file.read_exact(&mut len)
+            .map_err(|_| invalid(path, "truncated header"))?;
+        let len = u32::from_le_bytes(len);
+        if len > MAX_HEADER_BYTES || 12 + u64::from(len) > meta.len() {
+            return Err(invalid(
+                path,
+                format!("header length {len} is out of range (truncated or damaged file)"),
+            ));
+        }
+        let mut json = vec![0u8; len as usize];
+        file.read_exact(&mut json).map_err(io_err)?;
+        whole.update(&magic);
+        whole.update(&len.to_le_bytes());
+        whole.update(&json);
+        // Check the version before the fields, whose set may change between versions.
+        let version = serde_json::from_slice::<serde_json::Value>(&json)
+            .ok()
+            .and_then(|v| v.get("format_version")?.as_u64());
+        if let Some(v) = version
+            && v != u64::from(STATE_FORMAT_VERSION)
+        {
+            return Err(invalid(
+                path,
+                format!(
+                    "state format version {v}, but this pathlight reads version {STATE_FORMAT_VERSION}"
+                ),
+            ));
+        }
+        let header: StateHeader = serde_json::from_slice(&json)
+            .map_err(|e| invalid(path, format!("damaged header: {e}")))?;
+        let passes = header.pass_set().ok_or_else(|| {
+            invalid(
+                path,
+                "damaged header: pass ranges are not sorted, disjoint and within the total",
+            )
+        })?;
+        let [a, b] = header.target;
+        if a >= b || b > header.total_passes {
+            return Err(invalid(
+                path,
+                format!(
+                    "damaged header: target {a}..{b} of {} passes",
+                    header.total_passes
+                ),
+            ));
+        }
+        let pixels = u64::from(header.width) * u64::from(header.height);
+        if header.width == 0 || header.height == 0 || pixels > crate::scene::MAX_SCREEN_PIXELS {
+            return Err(invalid(
+                path,
+                format!(
+                    "damaged header: resolution {}x{}",
+                    header.width, header.height
+                ),
+            ));
+        }
+        if header.dropped_pixels > pixels {
+            return Err(invalid(
+                path,
+                "damaged header: more dropped-sample entries than pixels",
+            ));
+        }
+        let expected = 12
+            + u64::from(len)
+            + pixels * PIXEL_BYTES
+            + header.dropped_pixels * DROPPED_BYTES
+            + TRAILER_BYTES;
+        if meta.len() != expected {
+            return Err(invalid(
+                path,
+                format!(
+                    "{} bytes, but its header describes {expected} ({})",
+                    meta.len(),
+                    if meta.len() < expected {
+                        "truncated"
+                    } else {
+                        "trailing data"
+                    }
+                ),
+            ));
+        }
+        Ok(StateReader {
+            path: path.to_path_buf(),
+            header,
+            passes,
+            file,
+            whole,
+        })
+    }
+
+    /// The header.
+    pub fn header(&self) -> &StateHeader {
+        &self.header
+    }
+
+    /// The passes the file holds.
+    pub fn passes(&self) -> &PassSet {
+        &self.passes
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Streams the file's sums into `film` (of the same size, holding none of the file's
+    /// passes), checking both checksums. On error `film` is left part-way: discard it.
+    pub fn add_into(mut self, film: &mut Film) -> Result<(), StateError> {
+        let path = self.path.clone();
+        if (film.width(), film.height())
+            != (self.header.width as usize, self.header.height as usize)
+        {
+            return Err(invalid(
+                &path,
+                format!(
+                    "resolution {}x{} differs from {}x{}",
+                    self.header.width,
+                    self.header.height,
+                    film.width(),
+                    film.height()
+                ),
+            ));
+        }
+        for r in self.passes.ranges() {
+            if let Err(o) = film.passes.insert(r.clone()) {
+                return Err(invalid(
+                    &path,
+                    format!(
+                        "passes {}..{} overlap passes {}..{} already merged",
+                        r.start, r.end, o.start, o.end
+                    ),
+                ));
+            }
+        }
+        let damaged = |what: &str| invalid(&path, format!("damaged data: {what}"));
+        let mut data = blake3::Hasher::new();
+        let mut buf = vec![0u8; 64 * 4096];
+        let mut done = 0;
+        while done < film.pixels.len() {
+            let n = (film.pixels.len() - done).min(4096);
+            let bytes = &mut buf[..n * 64];
+            self.file.read_exact(bytes).map_err(|e| StateError::Io {
+                path: path.clone(),
+                source: e,
+            })?;
+            data.update(bytes);
+            self.whole.update(bytes);
+            for (dst, src) in film.pixels[done..done + n]
+                .iter_mut()
+                .zip(bytes.chunks_exact(64))
+            {
+                let add = PixelSums::from_le_bytes(src.try_into().expect("64 bytes"));
+                *dst = dst
+                    .checked_add(&add)
+                    .ok_or_else(|| damaged("a pixel sum overflows"))?;
+            }
+            done += n;
+        }
+        for _ in 0..self.header.dropped_pixels {
+            let mut e = [0u8; 8];
+            self.file.read_exact(&mut e).map_err(|e| StateError::Io {
+                path: path.clone(),
+                source: e,
+            })?;
+            data.update(&e);
+            self.whole.update(&e);
+            let pixel = u32::from_le_bytes(e[..4].try_into().expect("4 bytes"));
+            let count = u32::from_le_bytes(e[4..].try_into().expect("4 bytes"));
+            if pixel as usize >= film.pixels.len() || count == 0 {
+                return Err(damaged("a dropped-sample entry is out of range"));
+            }
+            let slot = film.dropped.entry(pixel).or_insert(0);
+            *slot = slot
+                .checked_add(count)
+                .ok_or_else(|| damaged("dropped-sample count overflows"))?;
+        }
+        if let Some([pass, pixel]) = self.header.first_dropped {
+            let at = DroppedAt { pass, pixel };
+            film.first_dropped = Some(film.first_dropped.map_or(at, |f| f.min(at)));
+        }
+        if data.finalize().to_hex().as_str() != self.header.data_blake3 {
+            return Err(damaged("checksum mismatch"));
+        }
+        let mut trailer = [0u8; 32];
+        self.file
+            .read_exact(&mut trailer)
+            .map_err(|e| StateError::Io {
+                path: path.clone(),
+                source: e,
+            })?;
+        // The whole-file hash also covers the header: magic, length, JSON, data.
+        if self.whole.finalize().as_bytes() != &trailer {
+            return Err(invalid(&path, "damaged file: checksum mismatch"));
+        }
+        Ok(())
+    }
+
+    /// Reads the whole file into a new film.
+    pub fn into_film(self) -> Result<Film, StateError> {
+        let mut film = Film::new(self.header.width as usize, self.header.height as usize);
+        self.add_into(&mut film)?;
+        Ok(film)
+    }
+}
