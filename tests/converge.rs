@@ -32,6 +32,7 @@ fn render_mean(settings: &RenderSettings) -> Image {
     let accel = accel::build(BackendKind::Embree, &scene).unwrap();
     let mut go_on = |_: &Film, _: &PassReport| Control::Continue;
     let out = render::render(&scene, accel.as_ref(), settings, &mut go_on);
+    assert_eq!(out.film.dropped(), 0, "dropped samples");
     out.film.mean()
 }
 

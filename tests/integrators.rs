@@ -103,7 +103,10 @@ fn sample_pixel<S: Sampler>(tracer: &PathTracer<'_>, scene: &Scene, mut s: S) ->
     let mut counts = RayCounts::default();
     let j = s.next_2d();
     let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
-    tracer.radiance(&ray, &mut s, &mut counts).y as f64
+    let l = tracer.radiance(&ray, &mut s, &mut counts);
+    // The film would drop a non-finite sample; here it is a failure.
+    assert!(l.is_finite(), "non-finite sample {l:?}");
+    l.y as f64
 }
 
 /// Mean and σ of the mean of `xs`.
@@ -307,7 +310,8 @@ fn block_stats(
         sampler: SamplerKind::Independent,
         ..RenderSettings::new(strategy, Some(passes), seed)
     };
-    render::render(scene, accel, &settings, &mut obs);
+    let out = render::render(scene, accel, &settings, &mut obs);
+    assert_eq!(out.film.dropped(), 0, "dropped samples");
     let n = passes as f64;
     sum.iter()
         .zip(&sum2)
@@ -407,6 +411,7 @@ fn render_image(
             &mut |_: &Film, _: &PassReport| Control::Continue,
         )
     });
+    assert_eq!(out.film.dropped(), 0, "dropped samples");
     out.film.mean().data
 }
 
