@@ -365,44 +365,47 @@ impl Film {
     /// Assumes independent passes; with a low-discrepancy sampler it overstates the error.
     /// 0 where a pixel has fewer than two samples.
     pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
+        self.top_row_first(|s, n| {
+            if n < 2 {
+                return 0.0;
+            }
+            let n = n as f64;
+            let [r, g, b] = s.rgb.map(|c| c as f64 * QUANTUM / n);
+            let mean = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+            let m2 = s.y2 as f64 * QUANTUM / n;
+            (m2 - mean * mean).max(0.0) / (n - 1.0)
+        })
+    }
+
+    /// The mean of all passes as an [`Image`] (top row first). Black if no pass was added.
+    pub fn mean(&self) -> Image {
+        let data = self.top_row_first(|s, n| {
+            let scale = if n == 0 { 0.0 } else { QUANTUM / n as f64 };
+            s.rgb.map(|c| (c as f64 * scale) as f32)
+        });
+        Image {
+            width: self.width,
+            height: self.height,
+            data,
+        }
+    }
+
+    /// `f(sums, samples)` of every pixel, top row first (the order of [`Image`]), where
+    /// `samples` is the passes held less the pixel's dropped samples.
+    fn top_row_first<T>(&self, f: impl Fn(&PixelSums, u64) -> T) -> Vec<T> {
         let passes = self.passes.count();
         let mut out = Vec::with_capacity(self.pixels.len());
         if self.width > 0 {
             for (y, row) in self.pixels.chunks_exact(self.width).enumerate().rev() {
                 out.extend(row.iter().enumerate().map(|(x, s)| {
                     let i = (y * self.width + x) as u32;
-                    let n = (passes - self.dropped.get(&i).map_or(0, |&d| u64::from(d))) as f64;
-                    if n < 2.0 {
-                        return 0.0;
-                    }
-                    let [r, g, b] = s.rgb.map(|c| c as f64 * QUANTUM / n);
-                    let mean = 0.2126 * r + 0.7152 * g + 0.0722 * b;
-                    let m2 = s.y2 as f64 * QUANTUM / n;
-                    (m2 - mean * mean).max(0.0) / (n - 1.0)
+                    f(
+                        s,
+                        passes - self.dropped.get(&i).map_or(0, |&d| u64::from(d)),
+                    )
                 }));
             }
         }
         out
-    }
-
-    /// The mean of all passes as an [`Image`] (top row first). Black if no pass was added.
-    pub fn mean(&self) -> Image {
-        let passes = self.passes.count();
-        let mut data = Vec::with_capacity(self.pixels.len());
-        if self.width > 0 {
-            for (y, row) in self.pixels.chunks_exact(self.width).enumerate().rev() {
-                data.extend(row.iter().enumerate().map(|(x, s)| {
-                    let i = (y * self.width + x) as u32;
-                    let n = passes - self.dropped.get(&i).map_or(0, |&d| u64::from(d));
-                    let scale = if n == 0 { 0.0 } else { QUANTUM / n as f64 };
-                    s.rgb.map(|c| (c as f64 * scale) as f32)
-                }));
-            }
-        }
-        Image {
-            width: self.width,
-            height: self.height,
-            data,
-        }
     }
 }
