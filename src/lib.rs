@@ -24,6 +24,7 @@ pub mod integrator;
 pub mod light;
 pub mod material;
 pub mod math;
+pub mod procstat;
 pub mod render;
 pub mod sampler;
 pub mod scene;

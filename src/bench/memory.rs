@@ -15,6 +15,7 @@
 //!   backend, the number the bytes-per-triangle target is judged on.
 
 use crate::accel::{self, BackendKind};
+use crate::procstat::status_bytes;
 use crate::scene::scale_scene;
 use anyhow::{Context, Result, anyhow, bail};
 use std::process::Command;
@@ -45,23 +46,6 @@ impl MemoryProbe {
     pub fn build_per_triangle(&self) -> f64 {
         self.build_peak as f64 / self.triangles.max(1) as f64
     }
-}
-
-/// A `/proc/self/status` field in bytes (`VmRSS`, `VmHWM`).
-fn status_bytes(field: &str) -> Result<u64> {
-    let text = std::fs::read_to_string("/proc/self/status")
-        .context("reading /proc/self/status (memory is measured on Linux only)")?;
-    let line = text
-        .lines()
-        .find(|l| l.starts_with(field) && l[field.len()..].starts_with(':'))
-        .ok_or_else(|| anyhow!("no {field} in /proc/self/status"))?;
-    let kb: u64 = line[field.len() + 1..]
-        .trim()
-        .trim_end_matches("kB")
-        .trim()
-        .parse()
-        .with_context(|| format!("bad {field} line: {line}"))?;
-    Ok(kb * 1024)
 }
 
 /// The child's side: measure one build and print it as one `probe …` line.

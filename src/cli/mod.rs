@@ -7,6 +7,7 @@ mod merge;
 mod plan;
 mod render;
 mod resolve;
+mod stats;
 
 pub use merge::MergeArgs;
 pub use plan::ShardSpec;

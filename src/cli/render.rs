@@ -14,6 +14,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::args::{file_size, image_side, positive};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard};
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
+use super::stats::{
+    PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds, check_stats_path,
+};
 use super::{print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
@@ -107,6 +110,10 @@ pub struct RenderArgs {
     /// unless --state names another file. With --spp, a whole render goes on to N passes.
     #[arg(long, value_name = "STATE")]
     pub resume: Option<PathBuf>,
+    /// Also write what the render did as JSON (scene, settings, per-pass times, rays,
+    /// dropped samples, peak memory, files; schema in the README).
+    #[arg(long, value_name = "FILE.json")]
+    pub stats: Option<PathBuf>,
     /// Make the scene's warnings (an albedo above 1, transmission) errors (nothing is
     /// rendered), and dropped (NaN, infinite) samples too (the image is still written, the
     /// exit status is non-zero).
@@ -146,6 +153,7 @@ impl Default for RenderArgs {
             shard: None,
             shard_count: None,
             resume: None,
+            stats: None,
             strict: false,
             quiet: false,
             verbose: false,
@@ -248,6 +256,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     for o in &outputs {
         film::check_output_path(o)?;
     }
+    if let Some(p) = &args.stats {
+        check_stats_path(p)?;
+    }
     if args.state_every.is_some() && state_path.is_none() {
         bail!("--state-every needs --state FILE (or --resume STATE)");
     }
@@ -333,7 +344,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut last_save = Instant::now();
     let mut write_error: Option<anyhow::Error> = None;
     let start_passes = film.passes();
+    let mut pass_seconds = Vec::new();
     let mut observer = |film: &Film, report: &PassReport| {
+        pass_seconds.push(report.pass_time.as_secs_f64());
         bar.set_position(u64::from(report.passes - start_passes));
         let mrays = report.rays.total() as f64 / report.pass_time.as_secs_f64().max(1e-9) / 1e6;
         bar.set_message(format!("{mrays:.1} Mray/s"));
@@ -374,6 +387,56 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     save(&out.film, &mut header)?;
     let passes = out.film.passes();
+    if let Some(p) = &args.stats {
+        let rays = &out.rays;
+        let secs = out.elapsed.as_secs_f64();
+        let mut settings_map = settings.image_settings();
+        settings_map.extend(backend_info(backend_kind, isa));
+        settings_map.insert("seed".into(), seed.to_string());
+        settings_map.insert("threads".into(), pool.current_num_threads().to_string());
+        RenderStats {
+            schema: SCHEMA,
+            version: 1,
+            pathlight_version: env!("CARGO_PKG_VERSION"),
+            scene: SceneStats {
+                path: scene_name(scene_path.as_deref()),
+                shapes: scene.shapes.len(),
+                triangles: scene.triangle_count(),
+                lights: scene.lights.len(),
+                width: scene.width,
+                height: scene.height,
+            },
+            settings: settings_map,
+            passes: PassStats {
+                first,
+                rendered: passes - start_passes,
+                in_film: passes,
+                total: if target.is_none() { passes } else { total },
+            },
+            pass_seconds,
+            seconds: Seconds {
+                build: build_time.as_secs_f64(),
+                render: secs,
+            },
+            rays: RayStats {
+                primary: rays.primary,
+                bounce: rays.bounce,
+                shadow: rays.shadow,
+                total: rays.total(),
+            },
+            mrays_per_second: rays.total() as f64 / secs.max(1e-9) / 1e6,
+            dropped_samples: out.film.dropped(),
+            paths_below_surface: rays.below_surface,
+            first_dropped: out
+                .film
+                .first_dropped()
+                .map(|(x, row, pass)| [x as u64, row as u64, u64::from(pass)]),
+            peak_memory_bytes: crate::procstat::status_bytes("VmHWM").ok(),
+            outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
+            state: state_path.as_ref().map(|p| p.display().to_string()),
+        }
+        .write(p)?;
+    }
     if interrupted.load(Ordering::SeqCst) {
         eprintln!("interrupted: the image holds {passes} passes");
     }

@@ -1,0 +1,135 @@
+//! `render --stats FILE.json`: what a render did, for scripts and farm dashboards.
+//!
+//! Schema `pathlight-render-stats`, version 1 (fields may be added in later versions,
+//! never renamed or removed):
+//!
+//! | field | meaning |
+//! |---|---|
+//! | `schema`, `version` | `"pathlight-render-stats"`, `1` |
+//! | `pathlight_version` | the binary's version |
+//! | `scene` | `path` (or `bundled`), `shapes`, `triangles`, `lights`, `width`, `height` |
+//! | `settings` | the image-changing settings as in a state header, plus `backend`, `seed`, `threads` |
+//! | `passes` | `first` rendered, `rendered` by this run, `in_film` (with a resumed state's), `total` of the render |
+//! | `pass_seconds` | wall time of each pass this run rendered, in order |
+//! | `seconds` | `build` (the ray-query structure), `render` (all passes) |
+//! | `rays` | `primary`, `bounce`, `shadow`, `total` |
+//! | `mrays_per_second` | rays / render seconds / 10^6 |
+//! | `dropped_samples`, `paths_below_surface` | as in the summary line |
+//! | `first_dropped` | `[column, row from the top, pass]` or `null` |
+//! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
+//! | `outputs`, `state` | the files written |
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+/// The stats file's content.
+#[derive(Debug, Serialize)]
+pub struct RenderStats {
+    pub schema: &'static str,
+    pub version: u32,
+    pub pathlight_version: &'static str,
+    pub scene: SceneStats,
+    pub settings: BTreeMap<String, String>,
+    pub passes: PassStats,
+    pub pass_seconds: Vec<f64>,
+    pub seconds: Seconds,
+    pub rays: RayStats,
+    pub mrays_per_second: f64,
+    pub dropped_samples: u64,
+    pub paths_below_surface: u64,
+    pub first_dropped: Option<[u64; 3]>,
+    pub peak_memory_bytes: Option<u64>,
+    pub outputs: Vec<String>,
+    pub state: Option<String>,
+}
+
+/// The scene's size.
+#[derive(Debug, Serialize)]
+pub struct SceneStats {
+    pub path: String,
+    pub shapes: usize,
+    pub triangles: usize,
+    pub lights: usize,
+    pub width: u32,
+    pub height: u32,
+}
+
+/// Which passes.
+#[derive(Debug, Serialize)]
+pub struct PassStats {
+    pub first: u32,
+    pub rendered: u32,
+    pub in_film: u32,
+    pub total: u32,
+}
+
+/// Wall times.
+#[derive(Debug, Serialize)]
+pub struct Seconds {
+    pub build: f64,
+    pub render: f64,
+}
+
+/// Rays traced, by kind.
+#[derive(Debug, Serialize)]
+pub struct RayStats {
+    pub primary: u64,
+    pub bounce: u64,
+    pub shadow: u64,
+    pub total: u64,
+}
+
+/// The schema name.
+pub const SCHEMA: &str = "pathlight-render-stats";
+
+impl RenderStats {
+    /// Writes the stats as JSON to `path`: a temporary file beside it, renamed over it.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let mut tmp = tempfile::Builder::new()
+            .prefix(".pathlight-")
+            .suffix(".tmp")
+            .tempfile_in(dir)
+            .with_context(|| {
+                format!(
+                    "{}: cannot create a file in {}",
+                    path.display(),
+                    dir.display()
+                )
+            })?;
+        serde_json::to_writer_pretty(&mut tmp, self).expect("stats always serialise");
+        tmp.write_all(b"\n")
+            .and_then(|()| tmp.as_file().sync_all())
+            .with_context(|| path.display().to_string())?;
+        tmp.persist(path)
+            .map_err(|e| e.error)
+            .with_context(|| path.display().to_string())?;
+        Ok(())
+    }
+}
+
+/// Checks before rendering that the stats file can be written (its folder exists and
+/// takes a new file, and it is not a folder).
+pub fn check_stats_path(path: &Path) -> Result<()> {
+    if path.is_dir() {
+        anyhow::bail!("{}: is a directory, not a stats file name", path.display());
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    tempfile::tempfile_in(dir).map(drop).with_context(|| {
+        format!(
+            "{}: cannot create a file in {}",
+            path.display(),
+            dir.display()
+        )
+    })
+}
