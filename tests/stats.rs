@@ -88,3 +88,27 @@ fn stats_parse_and_match_the_summary_line() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("no/such/dir/s.json"));
     assert!(!d.path().join("b.exr").exists());
 }
+
+/// Every image records the settings that made it: here the microfacet distribution, in a
+/// PNG's text chunks (the film tests cover the EXR and HDR headers).
+#[test]
+fn images_record_their_settings() {
+    let d = tempfile::tempdir().unwrap();
+    let ok = Command::new(env!("CARGO_BIN_EXE_pathlight"))
+        .args([
+            "render", "-q", "--spp", "1", "--width", "8", "--height", "6", "-o", "a.png",
+        ])
+        .args(["--microfacet", "phong", "--seed", "5"])
+        .current_dir(d.path())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let bytes = std::fs::read(d.path().join("a.png")).unwrap();
+    let has = |s: &str| bytes.windows(s.len()).any(|w| w == s.as_bytes());
+    assert!(
+        has("pathlight:microfacet\0phong"),
+        "no microfacet text chunk"
+    );
+    assert!(has("pathlight:seed\u{0}5"));
+    assert!(has("pathlight:integrator\0mis"));
+}

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
-use super::report_dropped;
+use super::{image_metadata, report_dropped};
 use crate::film::{self, Film, PassSet, StateReader};
 
 /// Options of `pathlight merge`.
@@ -101,8 +101,9 @@ pub fn run(args: &MergeArgs) -> Result<()> {
         StateReader::open(path)?.add_into(&mut film)?;
     }
     let img = film.mean();
+    let meta = image_metadata(&base, film.passes());
     for o in &args.outputs {
-        film::write_image(&img, o)?;
+        film::write_image_with(&img, o, &meta)?;
     }
     if let Some(s) = &args.state {
         let mut header = base.clone();

@@ -159,6 +159,26 @@ fn print_notes(loaded: &LoadedScene, verbose: bool) {
     }
 }
 
+/// What an image file records of the render that made it: every setting of its state
+/// header that changes the image, the backend, seed, scene and passes, as
+/// `pathlight:KEY` entries (see [`film::write_image_with`]).
+fn image_metadata(
+    h: &film::StateHeader,
+    passes: u32,
+) -> std::collections::BTreeMap<String, String> {
+    let mut m: std::collections::BTreeMap<String, String> = h
+        .settings
+        .iter()
+        .chain(&h.backend)
+        .map(|(k, v)| (format!("pathlight:{k}"), v.clone()))
+        .collect();
+    m.insert("pathlight:version".into(), h.pathlight_version.clone());
+    m.insert("pathlight:scene".into(), h.scene.clone());
+    m.insert("pathlight:seed".into(), h.seed.to_string());
+    m.insert("pathlight:passes".into(), passes.to_string());
+    m
+}
+
 /// Says on stderr, whatever `--quiet` says, that samples were dropped, with the count and
 /// the first pixel and pass; with `strict` that is an error (the outputs are already written).
 fn report_dropped(film: &Film, strict: bool) -> Result<()> {

@@ -17,7 +17,7 @@ use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, sc
 use super::stats::{
     PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds, check_stats_path,
 };
-use super::{print_notes, report_dropped, scene_warnings};
+use super::{image_metadata, print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
 use crate::film::{self, Film, StateHeader, StateReader};
@@ -353,8 +353,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let checkpoint = args.checkpoints.contains(&report.passes);
         if checkpoint {
             let img = film.mean();
+            let meta = image_metadata(&header, report.passes);
             for o in &outputs {
-                if let Err(e) = film::write_image(&img, &checkpoint_path(o, report.passes)) {
+                let path = checkpoint_path(o, report.passes);
+                if let Err(e) = film::write_image_with(&img, &path, &meta) {
                     write_error =
                         Some(anyhow::Error::from(e).context("writing a checkpoint image"));
                     return Control::Stop;
@@ -382,8 +384,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         return Err(e);
     }
     let img = out.film.mean();
+    let meta = image_metadata(&header, out.film.passes());
     for o in &outputs {
-        film::write_image(&img, o)?;
+        film::write_image_with(&img, o, &meta)?;
     }
     save(&out.film, &mut header)?;
     let passes = out.film.passes();

@@ -1,10 +1,11 @@
 //! Image files: write-then-rename writers and readers for OpenEXR, PNG and Radiance HDR.
 
+use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use image::{ExtendedColorType, ImageEncoder, ImageFormat, Rgb};
+use image::{ImageFormat, Rgb};
 use tempfile::NamedTempFile;
 
 use super::{FilmError, Format, Image};
@@ -49,6 +50,23 @@ pub fn check_output_path(path: &Path) -> Result<Format, FilmError> {
 /// renamed over `path` (an atomic replace on POSIX file systems): readers, and a crash mid-write,
 /// only ever see the old file or the complete new one. On error the temporary file is removed.
 pub fn write_image(img: &Image, path: &Path) -> Result<(), FilmError> {
+    write_image_with(img, path, &BTreeMap::new())
+}
+
+/// [`write_image`] with metadata: each `(key, value)` becomes an EXR header attribute
+/// (string), a PNG `tEXt` chunk, or a Radiance HDR header comment `# key=value`. Keys
+/// and values should be ASCII (EXR's and PNG's text is Latin-1); others are left out.
+pub fn write_image_with(
+    img: &Image,
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+) -> Result<(), FilmError> {
+    let meta: Vec<(&str, &str)> = meta
+        .iter()
+        .filter(|(k, v)| k.is_ascii() && v.is_ascii() && !k.is_empty() && k.len() < 80)
+        .filter(|(k, v)| !(k.contains(['\n', '=']) || v.contains('\n')))
+        .map(|(k, v)| (k.as_str(), v.as_str()))
+        .collect();
     let format = Format::from_path(path)?;
     img.validate(path)?;
     if path.is_dir() {
@@ -65,9 +83,9 @@ pub fn write_image(img: &Image, path: &Path) -> Result<(), FilmError> {
     {
         let mut out = BufWriter::new(tmp.as_file_mut());
         match format {
-            Format::Exr => write_exr(img, &mut out, path)?,
-            Format::Png => write_png(img, &mut out, path)?,
-            Format::Hdr => write_hdr(img, &mut out, path)?,
+            Format::Exr => write_exr(img, &meta, &mut out, path)?,
+            Format::Png => write_png(img, &meta, &mut out, path)?,
+            Format::Hdr => write_hdr(img, &meta, &mut out, path)?,
         }
         out.flush().map_err(io_err)?;
     }
@@ -126,7 +144,13 @@ pub(super) fn temp_file_in(path: &Path, dir: &Path) -> Result<NamedTempFile, Fil
         })
 }
 
-fn write_exr(img: &Image, out: &mut BufWriter<&mut File>, path: &Path) -> Result<(), FilmError> {
+fn write_exr(
+    img: &Image,
+    meta: &[(&str, &str)],
+    out: &mut BufWriter<&mut File>,
+    path: &Path,
+) -> Result<(), FilmError> {
+    use exr::meta::attribute::{AttributeValue, Text};
     use exr::prelude::{
         Encoding, Image as ExrImage, LineOrder, SpecificChannels, Vec2, WritableImage,
     };
@@ -140,7 +164,13 @@ fn write_exr(img: &Image, out: &mut BufWriter<&mut File>, path: &Path) -> Result
         let [r, g, b] = img.data[y * img.width + x];
         (r, g, b)
     });
-    ExrImage::from_encoded_channels((img.width, img.height), encoding, channels)
+    let mut image = ExrImage::from_encoded_channels((img.width, img.height), encoding, channels);
+    for (k, v) in meta {
+        if let (Some(k), Some(v)) = (Text::new_or_none(k), Text::new_or_none(v)) {
+            image.attributes.other.insert(k, AttributeValue::Text(v));
+        }
+    }
+    image
         .write()
         .to_buffered(out)
         .map_err(|source| FilmError::Exr {
@@ -159,15 +189,28 @@ fn dims_u32(img: &Image, path: &Path) -> Result<(u32, u32), FilmError> {
     }
 }
 
-fn write_png(img: &Image, out: &mut BufWriter<&mut File>, path: &Path) -> Result<(), FilmError> {
+fn write_png(
+    img: &Image,
+    meta: &[(&str, &str)],
+    out: &mut BufWriter<&mut File>,
+    path: &Path,
+) -> Result<(), FilmError> {
     let (w, h) = dims_u32(img, path)?;
     let bytes: Vec<u8> = img.data.iter().flat_map(|p| p.map(encode_srgb8)).collect();
-    image::codecs::png::PngEncoder::new(out)
-        .write_image(&bytes, w, h, ExtendedColorType::Rgb8)
-        .map_err(|source| FilmError::Codec {
-            path: path.to_path_buf(),
-            source,
-        })
+    let err = |e: png::EncodingError| FilmError::InvalidImage {
+        path: path.to_path_buf(),
+        reason: format!("PNG encoder: {e}"),
+    };
+    let mut enc = png::Encoder::new(out, w, h);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    for (k, v) in meta {
+        enc.add_text_chunk(k.to_string(), v.to_string())
+            .map_err(err)?;
+    }
+    let mut writer = enc.write_header().map_err(err)?;
+    writer.write_image_data(&bytes).map_err(err)?;
+    writer.finish().map_err(err)
 }
 
 /// Linear → 8-bit sRGB, clamped to `[0, 1]` (NaN → 0), rounded to nearest.
@@ -176,17 +219,33 @@ fn encode_srgb8(l: f32) -> u8 {
     (linear_to_srgb(l) * 255.0 + 0.5).floor().clamp(0.0, 255.0) as u8
 }
 
-fn write_hdr(img: &Image, out: &mut BufWriter<&mut File>, path: &Path) -> Result<(), FilmError> {
+fn write_hdr(
+    img: &Image,
+    meta: &[(&str, &str)],
+    out: &mut BufWriter<&mut File>,
+    path: &Path,
+) -> Result<(), FilmError> {
     dims_u32(img, path)?;
     // RGBE cannot store negative or non-finite values.
     let clean = |c: f32| if c.is_finite() { c.max(0.0) } else { 0.0 };
     let rgb: Vec<Rgb<f32>> = img.data.iter().map(|p| Rgb(p.map(clean))).collect();
-    image::codecs::hdr::HdrEncoder::new(out)
+    let mut bytes = Vec::new();
+    image::codecs::hdr::HdrEncoder::new(&mut bytes)
         .encode(&rgb, img.width, img.height)
         .map_err(|source| FilmError::Codec {
             path: path.to_path_buf(),
             source,
-        })
+        })?;
+    // The metadata as header comments, after the `#?RADIANCE` line.
+    let first = bytes.iter().position(|&b| b == b'\n').map_or(0, |i| i + 1);
+    let comments: String = meta.iter().map(|(k, v)| format!("# {k}={v}\n")).collect();
+    let io_err = |source| FilmError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    out.write_all(&bytes[..first]).map_err(io_err)?;
+    out.write_all(comments.as_bytes()).map_err(io_err)?;
+    out.write_all(&bytes[first..]).map_err(io_err)
 }
 
 fn read_exr(path: &Path) -> Result<Image, FilmError> {

@@ -297,3 +297,65 @@ fn exr_bytes_are_deterministic() {
         .collect();
     assert!(bytes.iter().all(|b| *b == bytes[0]));
 }
+
+/// Metadata lands in each format's own place and the pixels still read back.
+#[test]
+fn metadata_is_written_in_every_format() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let img = test_image(5, 4);
+    let meta: std::collections::BTreeMap<String, String> = [
+        ("pathlight:microfacet".to_string(), "ggx".to_string()),
+        ("pathlight:seed".to_string(), "7".to_string()),
+    ]
+    .into();
+    for ext in ["exr", "png", "hdr"] {
+        let p = dir.path().join(format!("m.{ext}"));
+        write_image_with(&img, &p, &meta).expect("write");
+        let back = read_image(&p).expect("read back");
+        assert_eq!((back.width, back.height), (5, 4));
+        let found: Vec<(String, String)> = match ext {
+            "exr" => {
+                let m = exr::meta::MetaData::read_from_file(&p, false).expect("exr header");
+                let h = &m.headers[0];
+                h.shared_attributes
+                    .other
+                    .iter()
+                    .chain(&h.own_attributes.other)
+                    .filter_map(|(k, v)| match v {
+                        exr::meta::attribute::AttributeValue::Text(t) => {
+                            Some((k.to_string(), t.to_string()))
+                        }
+                        _ => None,
+                    })
+                    .collect()
+            }
+            "png" => {
+                let dec = png::Decoder::new(std::io::BufReader::new(
+                    std::fs::File::open(&p).expect("open"),
+                ));
+                let reader = dec.read_info().expect("png info");
+                reader
+                    .info()
+                    .uncompressed_latin1_text
+                    .iter()
+                    .map(|t| (t.keyword.clone(), t.text.clone()))
+                    .collect()
+            }
+            _ => {
+                let bytes = std::fs::read(&p).expect("read");
+                let text = String::from_utf8_lossy(&bytes);
+                text.lines()
+                    .take_while(|l| !l.is_empty())
+                    .filter_map(|l| l.strip_prefix("# ")?.split_once('='))
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .collect()
+            }
+        };
+        for (k, v) in &meta {
+            assert!(
+                found.contains(&(k.clone(), v.clone())),
+                "{ext}: {k} missing in {found:?}"
+            );
+        }
+    }
+}
