@@ -53,8 +53,9 @@ pub fn write_image(img: &Image, path: &Path) -> Result<(), FilmError> {
     write_image_with(img, path, &BTreeMap::new())
 }
 
-/// [`write_image`] with metadata: each `(key, value)` becomes an EXR header attribute
-/// (string), a PNG `tEXt` chunk, or a Radiance HDR header comment `# key=value`. Keys
+/// [`write_image`] with metadata: each `(key, value)` becomes a `key=value` line of the
+/// EXR header's text attribute `pathlight`, a PNG `tEXt` chunk, or a Radiance HDR header
+/// comment `# key=value`. Keys
 /// and values should be ASCII (EXR's and PNG's text is Latin-1); others are left out.
 pub fn write_image_with(
     img: &Image,
@@ -165,8 +166,15 @@ fn write_exr(
         (r, g, b)
     });
     let mut image = ExrImage::from_encoded_channels((img.width, img.height), encoding, channels);
-    for (k, v) in meta {
-        if let (Some(k), Some(v)) = (Text::new_or_none(k), Text::new_or_none(v)) {
+    // One text attribute, `pathlight`, of `key=value` lines: the crate keeps attributes in
+    // a hash map and writes them in its random order, and the same image must give the
+    // same bytes.
+    if !meta.is_empty() {
+        let lines: Vec<String> = meta.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        if let (Some(k), Some(v)) = (
+            Text::new_or_none("pathlight"),
+            Text::new_or_none(lines.join("\n")),
+        ) {
             image.attributes.other.insert(k, AttributeValue::Text(v));
         }
     }

@@ -317,16 +317,23 @@ fn metadata_is_written_in_every_format() {
             "exr" => {
                 let m = exr::meta::MetaData::read_from_file(&p, false).expect("exr header");
                 let h = &m.headers[0];
-                h.shared_attributes
+                let text = h
+                    .shared_attributes
                     .other
                     .iter()
                     .chain(&h.own_attributes.other)
-                    .filter_map(|(k, v)| match v {
-                        exr::meta::attribute::AttributeValue::Text(t) => {
-                            Some((k.to_string(), t.to_string()))
+                    .find_map(|(k, v)| match v {
+                        exr::meta::attribute::AttributeValue::Text(t)
+                            if k.to_string() == "pathlight" =>
+                        {
+                            Some(t.to_string())
                         }
                         _ => None,
                     })
+                    .unwrap_or_default();
+                text.lines()
+                    .filter_map(|l| l.split_once('='))
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
                     .collect()
             }
             "png" => {
