@@ -323,9 +323,7 @@ fn metadata_is_written_in_every_format() {
                     .iter()
                     .chain(&h.own_attributes.other)
                     .find_map(|(k, v)| match v {
-                        exr::meta::attribute::AttributeValue::Text(t)
-                            if k.to_string() == "pathlight" =>
-                        {
+                        exr::meta::attribute::AttributeValue::Text(t) if k == "pathlight" => {
                             Some(t.to_string())
                         }
                         _ => None,
