@@ -14,9 +14,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::args::{file_size, image_side, positive};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard};
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
-use super::stats::{
-    PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds, check_stats_path,
-};
+use super::stats::{PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
 use super::{image_metadata, print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
@@ -257,7 +255,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         film::check_output_path(o)?;
     }
     if let Some(p) = &args.stats {
-        check_stats_path(p)?;
+        film::check_writable(p)?;
     }
     if args.state_every.is_some() && state_path.is_none() {
         bail!("--state-every needs --state FILE (or --resume STATE)");

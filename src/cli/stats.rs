@@ -20,11 +20,12 @@
 //! | `outputs`, `state` | the files written |
 
 use std::collections::BTreeMap;
-use std::io::Write;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use serde::Serialize;
+
+use crate::film;
 
 /// The stats file's content.
 #[derive(Debug, Serialize)]
@@ -89,47 +90,8 @@ pub const SCHEMA: &str = "pathlight-render-stats";
 impl RenderStats {
     /// Writes the stats as JSON to `path`: a temporary file beside it, renamed over it.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p,
-            _ => Path::new("."),
-        };
-        let mut tmp = tempfile::Builder::new()
-            .prefix(".pathlight-")
-            .suffix(".tmp")
-            .tempfile_in(dir)
-            .with_context(|| {
-                format!(
-                    "{}: cannot create a file in {}",
-                    path.display(),
-                    dir.display()
-                )
-            })?;
-        serde_json::to_writer_pretty(&mut tmp, self).expect("stats always serialise");
-        tmp.write_all(b"\n")
-            .and_then(|()| tmp.as_file().sync_all())
-            .with_context(|| path.display().to_string())?;
-        tmp.persist(path)
-            .map_err(|e| e.error)
-            .with_context(|| path.display().to_string())?;
-        Ok(())
+        let mut json = serde_json::to_vec_pretty(self).expect("stats always serialise");
+        json.push(b'\n');
+        Ok(film::write_file_atomically(path, &json)?)
     }
-}
-
-/// Checks before rendering that the stats file can be written (its folder exists and
-/// takes a new file, and it is not a folder).
-pub fn check_stats_path(path: &Path) -> Result<()> {
-    if path.is_dir() {
-        anyhow::bail!("{}: is a directory, not a stats file name", path.display());
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    tempfile::tempfile_in(dir).map(drop).with_context(|| {
-        format!(
-            "{}: cannot create a file in {}",
-            path.display(),
-            dir.display()
-        )
-    })
 }

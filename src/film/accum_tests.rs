@@ -38,7 +38,7 @@ fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
 /// Writes each film as a state and merges the files in the given order.
 fn merged(films: &[Film], order: &[usize]) -> Film {
     let dir = tempfile::tempdir().expect("tempdir");
-    let header = test_header(films[0].width(), films[0].height());
+    let header = crate::film::state::test_header(films[0].width(), films[0].height(), 64);
     let mut out = Film::new(films[0].width(), films[0].height());
     for &i in order {
         let path = dir.path().join(format!("s{i}.plstate"));
@@ -49,27 +49,6 @@ fn merged(films: &[Film], order: &[usize]) -> Film {
             .expect("merge");
     }
     out
-}
-
-pub(crate) fn test_header(w: usize, h: usize) -> crate::film::StateHeader {
-    crate::film::StateHeader {
-        format_version: crate::film::STATE_FORMAT_VERSION,
-        pathlight_version: "test".into(),
-        scene: "test".into(),
-        scene_hash: "0".into(),
-        width: w as u32,
-        height: h as u32,
-        seed: 0,
-        total_passes: 64,
-        target: [0, 64],
-        passes: Vec::new(),
-        settings: Default::default(),
-        backend: Default::default(),
-        outputs: Vec::new(),
-        dropped_pixels: 0,
-        first_dropped: None,
-        data_blake3: String::new(),
-    }
 }
 
 fn assert_same_bits(a: &Film, b: &Film, what: &str) {

@@ -34,6 +34,14 @@ pub fn srgb_to_linear(s: f32) -> f32 {
 /// (a temporary file is created there and removed again).
 pub fn check_output_path(path: &Path) -> Result<Format, FilmError> {
     let format = Format::from_path(path)?;
+    check_writable(path)?;
+    Ok(format)
+}
+
+/// Checks that a file can be written at `path` (any kind of file): it is not a directory,
+/// and its directory exists and accepts a new file (a temporary file is created there and
+/// removed again).
+pub fn check_writable(path: &Path) -> Result<(), FilmError> {
     if path.is_dir() {
         return Err(FilmError::IsDirectory {
             path: path.to_path_buf(),
@@ -41,7 +49,22 @@ pub fn check_output_path(path: &Path) -> Result<Format, FilmError> {
     }
     let dir = existing_parent(path)?;
     drop(temp_file_in(path, &dir)?);
-    Ok(format)
+    Ok(())
+}
+
+/// Writes `bytes` to `path` the way images are written: a temporary file beside it,
+/// flushed to disk, renamed over it.
+pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), FilmError> {
+    let io_err = |source| FilmError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let dir = existing_parent(path)?;
+    let mut tmp = temp_file_in(path, &dir)?;
+    tmp.write_all(bytes).map_err(io_err)?;
+    tmp.as_file().sync_all().map_err(io_err)?;
+    tmp.persist(path).map_err(|e| io_err(e.error))?;
+    Ok(())
 }
 
 /// Writes `img` to `path` in the format its extension names.

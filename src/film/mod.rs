@@ -33,7 +33,8 @@ pub use accum::{
 };
 pub use diff::{DEFAULT_DIFF_THRESHOLD, DiffStats, block_means, diff, diff_with_threshold, rmse};
 pub use io::{
-    check_output_path, linear_to_srgb, read_image, srgb_to_linear, write_image, write_image_with,
+    check_output_path, check_writable, linear_to_srgb, read_image, srgb_to_linear,
+    write_file_atomically, write_image, write_image_with,
 };
 pub use state::{
     STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, check_state_path, write_state,

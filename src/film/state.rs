@@ -201,12 +201,7 @@ pub(super) fn invalid(path: &Path, reason: impl Into<String>) -> StateError {
 /// Checks, before rendering starts, that a state file can be written at `path`: its
 /// directory exists and accepts a new file, and `path` is not a directory.
 pub fn check_state_path(path: &Path) -> Result<(), StateError> {
-    if path.is_dir() {
-        return Err(invalid(path, "is a directory, not a state file name"));
-    }
-    let dir = existing_parent(path)?;
-    drop(temp_file_in(path, &dir)?);
-    Ok(())
+    Ok(super::io::check_writable(path)?)
 }
 
 /// Fills in `header`'s pass list, dropped-sample fields and data checksum from `film`, and
@@ -288,5 +283,28 @@ impl<W: Write> Write for Hashing<W> {
     }
     fn flush(&mut self) -> io::Result<()> {
         self.inner.flush()
+    }
+}
+
+/// A header for tests: `total` passes, everything else neutral.
+#[cfg(test)]
+pub(crate) fn test_header(w: usize, h: usize, total: u32) -> StateHeader {
+    StateHeader {
+        format_version: STATE_FORMAT_VERSION,
+        pathlight_version: "test".into(),
+        scene: "test".into(),
+        scene_hash: "0".into(),
+        width: w as u32,
+        height: h as u32,
+        seed: 0,
+        total_passes: total,
+        target: [0, total],
+        passes: Vec::new(),
+        settings: Default::default(),
+        backend: Default::default(),
+        outputs: Vec::new(),
+        dropped_pixels: 0,
+        first_dropped: None,
+        data_blake3: String::new(),
     }
 }

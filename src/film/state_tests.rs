@@ -4,27 +4,6 @@ use super::*;
 use crate::film::StateReader;
 use crate::math::Vec3;
 
-fn header(w: usize, h: usize) -> StateHeader {
-    StateHeader {
-        format_version: STATE_FORMAT_VERSION,
-        pathlight_version: "test".into(),
-        scene: "test".into(),
-        scene_hash: "0".into(),
-        width: w as u32,
-        height: h as u32,
-        seed: 0,
-        total_passes: 8,
-        target: [0, 8],
-        passes: Vec::new(),
-        settings: Default::default(),
-        backend: Default::default(),
-        outputs: Vec::new(),
-        dropped_pixels: 0,
-        first_dropped: None,
-        data_blake3: String::new(),
-    }
-}
-
 fn written(dir: &Path) -> (PathBuf, Film) {
     let mut film = Film::new(4, 3);
     for p in 0..3 {
@@ -33,7 +12,7 @@ fn written(dir: &Path) -> (PathBuf, Film) {
         film.add_pass(p, &s);
     }
     let path = dir.join("a.plstate");
-    write_state(&film, &header(4, 3), &path).expect("write");
+    write_state(&film, &test_header(4, 3, 8), &path).expect("write");
     (path, film)
 }
 
