@@ -9,7 +9,7 @@
 #![forbid(unsafe_code)]
 
 use crate::accel::Accel;
-use crate::film::Film;
+use crate::film::{Film, LayerSet, SurfaceSample};
 use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::math::Vec3;
@@ -38,6 +38,9 @@ pub struct RenderSettings {
     pub max_passes: Option<u32>,
     /// Seed of every random stream.
     pub seed: u64,
+    /// The output layers (`--aov`): the film records the surface layers when one of
+    /// albedo, normal or depth is asked for.
+    pub layers: LayerSet,
 }
 
 impl RenderSettings {
@@ -53,6 +56,7 @@ impl RenderSettings {
             first_pass: 0,
             max_passes,
             seed,
+            layers: LayerSet::NONE,
         }
     }
 
@@ -68,7 +72,7 @@ impl RenderSettings {
             m.insert("rr_depth".into(), self.rr_depth.to_string());
         }
         m.insert("microfacet".into(), self.microfacet.to_string());
-        m.insert("layers".into(), "none".into());
+        m.insert("layers".into(), self.layers.to_string());
         m
     }
 }
@@ -127,7 +131,11 @@ pub fn render(
     settings: &RenderSettings,
     observer: &mut dyn PassObserver,
 ) -> RenderOutput {
-    let film = Film::new(scene.width as usize, scene.height as usize);
+    let film = Film::with_surface_layers(
+        scene.width as usize,
+        scene.height as usize,
+        settings.layers.needs_surface(),
+    );
     render_into(scene, accel, settings, film, observer)
 }
 
@@ -149,36 +157,49 @@ pub fn render_into(
         .with_rr_depth(settings.rr_depth)
         .with_microfacet(settings.microfacet);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
+    let mut surface_buf = if film.has_surface_layers() {
+        vec![SurfaceSample::MISS; w * h]
+    } else {
+        Vec::new()
+    };
+    // Rows of the surface buffer, or empty rows when the film records no surface layers.
+    let surface_width = if surface_buf.is_empty() { 0 } else { w };
     let mut rays = RayCounts::default();
     let mut dropped = 0u64;
     let start = Instant::now();
     let mut pass = settings.first_pass;
     while settings.max_passes.is_none_or(|m| pass < m) {
         let t0 = Instant::now();
-        let pass_rays = pass_buf
-            .par_chunks_mut(w)
+        let surface_rows = surface_buf
+            .chunks_mut(surface_width.max(1))
+            .map(Some)
+            .chain(std::iter::repeat_with(|| None));
+        let rows: Vec<(&mut [Vec3], Option<&mut [SurfaceSample]>)> =
+            pass_buf.chunks_mut(w).zip(surface_rows).collect();
+        let pass_rays = rows
+            .into_par_iter()
             .enumerate()
-            .map(|(y, row)| {
-                let y = y as u32;
+            .map(|(y, (row, surfaces))| {
+                let row = Row {
+                    y: y as u32,
+                    pass,
+                    seed: settings.seed,
+                    radiance: row,
+                    surfaces,
+                };
                 match settings.sampler {
-                    SamplerKind::Independent => render_row::<IndependentSampler>(
-                        &tracer,
-                        scene,
-                        settings.seed,
-                        pass,
-                        y,
-                        row,
-                    ),
-                    SamplerKind::Sobol => {
-                        render_row::<SobolSampler>(&tracer, scene, settings.seed, pass, y, row)
+                    SamplerKind::Independent => {
+                        render_row::<IndependentSampler>(&tracer, scene, row)
                     }
+                    SamplerKind::Sobol => render_row::<SobolSampler>(&tracer, scene, row),
                 }
             })
             .reduce(RayCounts::default, |mut a, b| {
                 a += b;
                 a
             });
-        let pass_dropped = film.add_pass(pass, &pass_buf);
+        let surfaces = (!surface_buf.is_empty()).then_some(surface_buf.as_slice());
+        let pass_dropped = film.add_pass(pass, &pass_buf, surfaces);
         pass += 1;
         rays += pass_rays;
         dropped += pass_dropped;
@@ -200,25 +221,34 @@ pub fn render_into(
     }
 }
 
-/// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
-fn render_row<S: Sampler>(
-    tracer: &PathTracer<'_>,
-    scene: &Scene,
-    seed: u64,
-    pass: u32,
+/// One row of one pass to render.
+struct Row<'a> {
+    /// Film row (0 = bottom).
     y: u32,
-    row: &mut [Vec3],
-) -> RayCounts {
+    pass: u32,
+    seed: u64,
+    /// One radiance sample per pixel.
+    radiance: &'a mut [Vec3],
+    /// One first visible surface per pixel, when the film records the surface layers.
+    surfaces: Option<&'a mut [SurfaceSample]>,
+}
+
+/// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
+fn render_row<S: Sampler>(tracer: &PathTracer<'_>, scene: &Scene, row: Row<'_>) -> RayCounts {
     let mut rays = RayCounts::default();
     let camera = scene.camera.raster(scene.width, scene.height);
-    for (x, out) in row.iter_mut().enumerate() {
-        let x = x as u32;
-        let pixel = y as u64 * scene.width as u64 + x as u64;
-        let mut sampler = S::start(seed, pixel, pass as u64);
+    let mut surfaces = row.surfaces;
+    for (x, out) in row.radiance.iter_mut().enumerate() {
+        let pixel = row.y as u64 * scene.width as u64 + x as u64;
+        let mut sampler = S::start(row.seed, pixel, row.pass as u64);
         let jitter = sampler.next_2d();
-        let ray = camera.ray(x, y, jitter.x, jitter.y);
+        let ray = camera.ray(x as u32, row.y, jitter.x, jitter.y);
+        let visible = surfaces.as_deref_mut().map(|s| {
+            s[x] = SurfaceSample::MISS;
+            &mut s[x]
+        });
         // A non-finite sample is passed on as it is: the film drops and counts it.
-        *out = tracer.radiance(&ray, &mut sampler, &mut rays);
+        *out = tracer.radiance(&ray, &mut sampler, &mut rays, visible);
     }
     rays
 }

@@ -13,7 +13,7 @@ use pathlight::material::{Brdf, Material, Microfacet};
 use pathlight::math::{Quat, Vec3};
 use pathlight::render::{self, Control, PassReport, RenderSettings};
 use pathlight::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
-use pathlight::scene::{Mesh, Scene, Shape, Sphere, SphereLight};
+use pathlight::scene::{Mesh, Scene, Shape, Sphere, SphereLight, closed_sphere_scene};
 
 /// A light sphere (radiance `le`, radius `r`) centred at height `d` over a floor of albedo
 /// `rho`; a camera at height `h < d − r` looks straight down at the point below the light.
@@ -57,53 +57,12 @@ fn analytic(le: f32, r: f32, d: f32, rho: f32) -> Scene {
     }
 }
 
-/// A closed diffuse sphere (radius `big`, albedo `rho`) around a sphere light (radiance
-/// `le`, radius `r`) at its centre; the camera, between the two, looks at the wall.
-///
-/// Every wall point sees the light over the projected solid angle `π s`, `s = (r/big)²`,
-/// and the (uniformly lit) wall over the rest, so the wall's radiance solves
-/// `L = ρ (Le s + L (1 − s))`: `L = ρ Le s / (1 − ρ (1 − s))`, a sum over every bounce.
-fn closed_sphere(le: f32, r: f32, big: f32, rho: f32) -> (Scene, f64) {
-    let light = Sphere {
-        center: Vec3::ZERO,
-        radius: r,
-        material: 1,
-    };
-    let wall = Sphere {
-        center: Vec3::ZERO,
-        radius: big,
-        material: 0,
-    };
-    let scene = Scene {
-        width: 1,
-        height: 1,
-        camera: Camera {
-            eye: Vec3::new(0.0, 0.0, 0.5 * (r + big)),
-            orientation: Quat::from_rotation_x(std::f32::consts::PI),
-            ry: 1e-4,
-        },
-        materials: vec![
-            Material::diffuse(Vec3::splat(rho)),
-            Material::light(Vec3::splat(le)),
-        ],
-        shapes: vec![Shape::Sphere(wall), Shape::Sphere(light)],
-        lights: vec![SphereLight {
-            shape: 1,
-            center: light.center,
-            radius: r,
-            radiance: Vec3::splat(le),
-        }],
-    };
-    let (rho, le, s) = (rho as f64, le as f64, (r as f64 / big as f64).powi(2));
-    (scene, rho * le * s / (1.0 - rho * (1.0 - s)))
-}
-
 /// One radiance sample (green channel) of the 1×1 scene's pixel.
 fn sample_pixel<S: Sampler>(tracer: &PathTracer<'_>, scene: &Scene, mut s: S) -> f64 {
     let mut counts = RayCounts::default();
     let j = s.next_2d();
     let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
-    let l = tracer.radiance(&ray, &mut s, &mut counts);
+    let l = tracer.radiance(&ray, &mut s, &mut counts, None);
     // The film would drop a non-finite sample; here it is a failure.
     assert!(l.is_finite(), "non-finite sample {l:?}");
     l.y as f64
@@ -210,7 +169,7 @@ fn analytic_scene_converges_to_the_closed_form() {
 #[test]
 fn closed_sphere_converges_to_the_closed_form_over_every_bounce() {
     // ρ = 0.8: the wall's radiance is 57 % multiply-scattered light, paths are long.
-    let (scene, expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    let (scene, expected) = closed_sphere_scene(2.0, 1.0, 4.0, 0.8);
     for kind in [BackendKind::Embree, BackendKind::Obvhs] {
         let accel = accel::build(kind, &scene).unwrap();
         for strategy in Strategy::ALL {
@@ -229,7 +188,7 @@ fn closed_sphere_converges_to_the_closed_form_over_every_bounce() {
 #[test]
 fn throughput_roulette_is_unbiased_from_any_depth() {
     // From the first visible surface (0) to well past the typical path length (6).
-    let (scene, expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    let (scene, expected) = closed_sphere_scene(2.0, 1.0, 4.0, 0.8);
     let accel = accel::build(BackendKind::Embree, &scene).unwrap();
     for depth in [0, 1, 6] {
         for strategy in Strategy::ALL {
@@ -253,7 +212,7 @@ fn sobol_sampler_is_unbiased_across_scramble_seeds() {
         let (le, r, d, rho) = (4.0, 1.5, 3.0, 0.7);
         (analytic(le, r, d, rho), (rho * le * r * r / (d * d)) as f64)
     };
-    let (closed, c_expected) = closed_sphere(2.0, 1.0, 4.0, 0.8);
+    let (closed, c_expected) = closed_sphere_scene(2.0, 1.0, 4.0, 0.8);
     for (name, scene, expected) in [
         ("analytic", &analytic, a_expected),
         ("closed", &closed, c_expected),
@@ -518,7 +477,7 @@ fn directions_below_a_glossy_surface_end_paths_and_are_counted() {
         let mut s = IndependentSampler::new(SEED, 0, pass);
         let j = s.next_2d();
         let ray = scene.camera.ray(1, 1, 0, 0, j.x, j.y);
-        let l = tracer.radiance(&ray, &mut s, &mut counts);
+        let l = tracer.radiance(&ray, &mut s, &mut counts, None);
         assert!(l.is_finite());
     }
     // Seen head-on, GGX's visible normals are distributed as D cos, whose CDF in θ is

@@ -33,7 +33,7 @@ fn stats_parse_and_match_the_summary_line() {
     let text = std::fs::read_to_string(d.path().join("s.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["schema"], "pathlight-render-stats");
-    assert_eq!(v["version"], 1);
+    assert_eq!(v["version"], 2);
     assert_eq!(v["scene"]["path"], "bundled");
     assert_eq!(v["scene"]["triangles"], 84 + 1896 + 3674);
     assert_eq!(v["scene"]["lights"], 1);
@@ -69,6 +69,19 @@ fn stats_parse_and_match_the_summary_line() {
         "{mrays} vs {summary}"
     );
     assert!(v["peak_memory_bytes"].as_u64().unwrap() > 1 << 20);
+    // The error estimate, as the summary line prints it.
+    let e = &v["error_estimate"];
+    let rel = e["relative_standard_error"].as_f64().unwrap();
+    assert!(rel > 0.0 && rel < 10.0, "{rel}");
+    assert!(
+        summary.contains(&format!(
+            "relative error {:.3} % ({} pixels)",
+            100.0 * rel,
+            e["pixels"]
+        )),
+        "{e} vs {summary}"
+    );
+    assert!(e["luminance_floor"].as_f64().unwrap() > 0.0);
     assert_eq!(v["outputs"][0], "a.exr");
     // A stats path that cannot be written is refused before rendering.
     let bad = Command::new(env!("CARGO_BIN_EXE_pathlight"))

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use anyhow::{Result, bail};
 use clap::Args;
 
+use super::outputs::{error_summary, write_outputs};
 use super::{image_metadata, report_dropped};
-use crate::film::{self, Film, PassSet, StateReader};
+use crate::film::{self, Film, LayerSet, PassSet, StateReader};
 
 /// Options of `pathlight merge`.
 #[derive(Args, Debug, Clone)]
@@ -96,15 +97,22 @@ pub fn run(args: &MergeArgs) -> Result<()> {
         );
     }
     // Pass 2: the data, one file at a time.
-    let mut film = Film::new(base.width as usize, base.height as usize);
+    let layers: LayerSet = match base.settings.get("layers") {
+        Some(l) => l
+            .parse()
+            .map_err(|e| anyhow::anyhow!("{}: layers: {e}", args.states[0].display()))?,
+        None => LayerSet::NONE,
+    };
+    let mut film = Film::with_surface_layers(
+        base.width as usize,
+        base.height as usize,
+        base.surface_layers,
+    );
     for path in &args.states {
         StateReader::open(path)?.add_into(&mut film)?;
     }
-    let img = film.mean();
     let meta = image_metadata(&base, film.passes());
-    for o in &args.outputs {
-        film::write_image_with(&img, o, &meta)?;
-    }
+    write_outputs(&film, layers, &args.outputs, &meta)?;
     if let Some(s) = &args.state {
         let mut header = base.clone();
         header.target = [0, base.total_passes];
@@ -124,10 +132,11 @@ pub fn run(args: &MergeArgs) -> Result<()> {
     }
     if !args.quiet {
         eprintln!(
-            "merged {} states: {} of {} passes ({all}), {} dropped samples",
+            "merged {} states: {} of {} passes ({all}); {}; {} dropped samples",
             args.states.len(),
             film.passes(),
             base.total_passes,
+            error_summary(film.error_estimate()),
             film.dropped()
         );
     }

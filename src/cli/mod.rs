@@ -4,6 +4,7 @@
 
 mod args;
 mod merge;
+mod outputs;
 mod plan;
 mod render;
 mod resolve;

@@ -12,13 +12,14 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{file_size, image_side, positive};
+use super::outputs::{error_summary, target_reached, write_outputs};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard};
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
-use super::stats::{PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
+use super::stats::{ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
 use super::{image_metadata, print_notes, report_dropped, scene_warnings};
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
-use crate::film::{self, Film, StateHeader, StateReader};
+use crate::film::{self, Film, LayerSet, StateHeader, StateReader};
 use crate::integrator::{Roulette, Strategy};
 use crate::material::Microfacet;
 use crate::render::{self, Control, PassReport, RenderSettings};
@@ -40,6 +41,15 @@ pub struct RenderArgs {
     /// Stop after the pass that crosses this many seconds.
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
+    /// Stop once the image's estimated mean relative standard error is at most E (e.g.
+    /// 0.01 for 1 %), checked every 4 passes; with --spp or --time, whichever comes first.
+    #[arg(long, value_name = "E", conflicts_with_all = ["passes", "shard"])]
+    pub target_error: Option<f64>,
+    /// Output layers beside the image: any of albedo, normal, depth (the first visible
+    /// surface, as denoisers take them) and variance (of each pixel's mean), comma-separated.
+    /// EXR outputs hold them as channels; PNG and HDR outputs get NAME.LAYER.EXT files.
+    #[arg(long = "aov", value_name = "LIST", value_parser = parse_from_str::<LayerSet>)]
+    pub layers: Option<LayerSet>,
     /// Also write the image (and the state) after these pass counts, as NAME-N.EXT beside
     /// each output.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
@@ -132,6 +142,8 @@ impl Default for RenderArgs {
             outputs: Vec::new(),
             spp: None,
             time: None,
+            target_error: None,
+            layers: None,
             checkpoints: Vec::new(),
             integrator: None,
             sampler: None,
@@ -172,6 +184,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             bail!("{flag} must be a positive number of seconds, got {t}");
         }
     }
+    if let Some(e) = args.target_error
+        && !(e.is_finite() && e > 0.0)
+    {
+        bail!("--target-error must be a positive relative error (e.g. 0.01 for 1 %), got {e}");
+    }
     let resumed = match &args.resume {
         Some(p) => Some(StateReader::open(p)?),
         None => None,
@@ -186,6 +203,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         backend: backend_kind,
         isa,
         seed,
+        layers,
     } = choose(args, saved.as_ref())?;
 
     // The scene: the argument, or the one the resumed state names.
@@ -207,7 +225,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let pixels = scene.width as u64 * scene.height as u64;
     if pixels > scene::MAX_SCREEN_PIXELS {
         bail!(
-            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 64 bytes per pixel)",
+            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 192 bytes per pixel, 312 with the surface layers)",
             scene.width,
             scene.height,
             scene::MAX_SCREEN_PIXELS
@@ -235,7 +253,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         first,
         target,
         total,
-    } = plan(args, resumed, scene.width as usize, scene.height as usize)?;
+    } = plan(
+        args,
+        resumed,
+        scene.width as usize,
+        scene.height as usize,
+        layers.needs_surface(),
+    )?;
 
     let partial = args.passes.is_some() || args.shard.is_some();
     let outputs: Vec<PathBuf> = if !args.outputs.is_empty() {
@@ -280,6 +304,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         first_pass: first,
         max_passes: target.as_ref().map(|t| t.end),
         seed,
+        layers,
     };
     let mut header = StateHeader {
         format_version: film::STATE_FORMAT_VERSION,
@@ -295,6 +320,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         settings: settings.image_settings(),
         backend: backend_info(backend_kind, isa),
         outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
+        surface_layers: false,
         dropped_pixels: 0,
         first_dropped: None,
         data_blake3: String::new(),
@@ -350,15 +376,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         bar.set_message(format!("{mrays:.1} Mray/s"));
         let checkpoint = args.checkpoints.contains(&report.passes);
         if checkpoint {
-            let img = film.mean();
             let meta = image_metadata(&header, report.passes);
-            for o in &outputs {
-                let path = checkpoint_path(o, report.passes);
-                if let Err(e) = film::write_image_with(&img, &path, &meta) {
-                    write_error =
-                        Some(anyhow::Error::from(e).context("writing a checkpoint image"));
-                    return Control::Stop;
-                }
+            let paths: Vec<PathBuf> = outputs
+                .iter()
+                .map(|o| checkpoint_path(o, report.passes))
+                .collect();
+            if let Err(e) = write_outputs(film, layers, &paths, &meta) {
+                write_error = Some(e.context("writing a checkpoint image"));
+                return Control::Stop;
             }
         }
         if checkpoint || state_every.is_some_and(|e| last_save.elapsed() >= e) {
@@ -371,6 +396,11 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         if interrupted.load(Ordering::SeqCst) || budget.is_some_and(|b| report.elapsed >= b) {
             return Control::Stop;
         }
+        if let Some(goal) = args.target_error
+            && target_reached(film, goal)
+        {
+            return Control::Stop;
+        }
         Control::Continue
     };
     let out = pool
@@ -381,12 +411,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         let _ = save(&out.film, &mut header);
         return Err(e);
     }
-    let img = out.film.mean();
     let meta = image_metadata(&header, out.film.passes());
-    for o in &outputs {
-        film::write_image_with(&img, o, &meta)?;
-    }
+    let written = write_outputs(&out.film, layers, &outputs, &meta)?;
     save(&out.film, &mut header)?;
+    let error = out.film.error_estimate();
     let passes = out.film.passes();
     if let Some(p) = &args.stats {
         let rays = &out.rays;
@@ -397,7 +425,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         settings_map.insert("threads".into(), pool.current_num_threads().to_string());
         RenderStats {
             schema: SCHEMA,
-            version: 1,
+            version: 2,
             pathlight_version: env!("CARGO_PKG_VERSION"),
             scene: SceneStats {
                 path: scene_name(scene_path.as_deref()),
@@ -433,7 +461,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 .first_dropped()
                 .map(|(x, row, pass)| [x as u64, row as u64, u64::from(pass)]),
             peak_memory_bytes: crate::procstat::status_bytes("VmHWM").ok(),
-            outputs: outputs.iter().map(|o| o.display().to_string()).collect(),
+            error_estimate: error.map(ErrorStats::from),
+            outputs: written.iter().map(|o| o.display().to_string()).collect(),
             state: state_path.as_ref().map(|p| p.display().to_string()),
         }
         .write(p)?;
@@ -442,7 +471,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         eprintln!("interrupted: the image holds {passes} passes");
     }
     if !args.quiet {
-        let names: Vec<String> = outputs
+        let names: Vec<String> = written
             .iter()
             .chain(&state_path)
             .map(|o| o.display().to_string())
@@ -457,13 +486,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             _ => format!("{passes} passes"),
         };
         eprintln!(
-            "{strategy} ({sampler} sampler, {roulette} roulette, {microfacet} microfacet) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {} dropped samples; {} paths ended below the surface → {}",
+            "{strategy} ({sampler} sampler, {roulette} roulette, {microfacet} microfacet) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {}; {} dropped samples; {} paths ended below the surface → {}",
             pool.current_num_threads(),
             build_time.as_secs_f64(),
             rays.primary,
             rays.bounce,
             rays.shadow,
             rays.total() as f64 / secs.max(1e-9) / 1e6,
+            error_summary(error),
             out.film.dropped(),
             rays.below_surface,
             if names.is_empty() {

@@ -13,7 +13,7 @@ use super::plan::{resolve_shard, shard_range};
 use super::render::RenderArgs;
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
-use crate::film::{Film, StateHeader, StateReader};
+use crate::film::{Film, LayerSet, StateHeader, StateReader};
 use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
@@ -96,6 +96,7 @@ pub(super) struct Chosen {
     pub backend: BackendKind,
     pub isa: Option<Isa>,
     pub seed: u64,
+    pub layers: LayerSet,
 }
 
 /// The flags' settings, or those of the state being resumed (`saved`).
@@ -150,6 +151,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
     }
     let seed_text = saved.map(|h| h.seed.to_string());
     let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
+    let layers = pick("--aov", args.layers, setting("layers"), || LayerSet::NONE)?;
 
     Ok(Chosen {
         strategy,
@@ -160,6 +162,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         backend: backend_kind,
         isa,
         seed,
+        layers,
     })
 }
 
@@ -175,13 +178,17 @@ pub(super) struct Plan {
     pub total: u32,
 }
 
-/// The pass plan of `args`, continuing `resumed` if given, for a `width × height` film.
+/// The pass plan of `args`, continuing `resumed` if given, for a `width × height` film
+/// (recording the surface layers if `surface`).
 pub(super) fn plan(
     args: &RenderArgs,
     resumed: Option<StateReader>,
     width: usize,
     height: usize,
+    surface: bool,
 ) -> Result<Plan> {
+    // --time and --target-error end a render without a pass count.
+    let open_ended = args.time.is_some() || args.target_error.is_some();
     // Which passes: (first pass to render, target range, total) — target `None` while a
     // --time-only render has no end.
     let (film, first, target, total) = match resumed {
@@ -203,7 +210,7 @@ pub(super) fn plan(
             let whole = h.target == [0, h.total_passes];
             let (target, total) = match args.spp {
                 // A whole render resumed with only --time goes on until the time is up.
-                None if whole && args.time.is_some() => (None, 0),
+                None if whole && open_ended => (None, 0),
                 None => (Some(h.target_range()), h.total_passes),
                 Some(n) if whole => {
                     if n < end_held {
@@ -221,7 +228,7 @@ pub(super) fn plan(
             (r.into_film()?, end_held, target, total)
         }
         None => {
-            let film = Film::new(width, height);
+            let film = Film::with_surface_layers(width, height, surface);
             if let Some(r) = &args.passes {
                 let total = args.spp.unwrap_or(r.end);
                 if r.end > total {
@@ -240,8 +247,8 @@ pub(super) fn plan(
             } else {
                 match (args.spp, args.time) {
                     (Some(n), _) => (film, 0, Some(0..n), n),
-                    (None, Some(_)) => (film, 0, None, 0),
-                    (None, None) => (film, 0, Some(0..DEFAULT_SPP), DEFAULT_SPP),
+                    (None, _) if open_ended => (film, 0, None, 0),
+                    (None, _) => (film, 0, Some(0..DEFAULT_SPP), DEFAULT_SPP),
                 }
             }
         }

@@ -1,11 +1,11 @@
 //! `render --stats FILE.json`: what a render did, for scripts and farm dashboards.
 //!
-//! Schema `pathlight-render-stats`, version 1 (fields may be added in later versions,
+//! Schema `pathlight-render-stats`, version 2 (fields may be added in later versions,
 //! never renamed or removed):
 //!
 //! | field | meaning |
 //! |---|---|
-//! | `schema`, `version` | `"pathlight-render-stats"`, `1` |
+//! | `schema`, `version` | `"pathlight-render-stats"`, `2` |
 //! | `pathlight_version` | the binary's version |
 //! | `scene` | `path` (or `bundled`), `shapes`, `triangles`, `lights`, `width`, `height` |
 //! | `settings` | the image-changing settings as in a state header, plus `backend`, `seed`, `threads` |
@@ -17,7 +17,8 @@
 //! | `dropped_samples`, `paths_below_surface` | as in the summary line |
 //! | `first_dropped` | `[column, row from the top, pass]` or `null` |
 //! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
-//! | `outputs`, `state` | the files written |
+//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes (version 2) |
+//! | `outputs`, `state` | the files written (layer files included), the state |
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -44,6 +45,7 @@ pub struct RenderStats {
     pub paths_below_surface: u64,
     pub first_dropped: Option<[u64; 3]>,
     pub peak_memory_bytes: Option<u64>,
+    pub error_estimate: Option<ErrorStats>,
     pub outputs: Vec<String>,
     pub state: Option<String>,
 }
@@ -82,6 +84,27 @@ pub struct RayStats {
     pub bounce: u64,
     pub shadow: u64,
     pub total: u64,
+}
+
+/// The image's error estimate (see the README's "Per-pixel error").
+#[derive(Debug, Serialize)]
+pub struct ErrorStats {
+    /// Mean relative standard error (root mean square over the pixels counted).
+    pub relative_standard_error: f64,
+    /// Pixels counted (mean luminance at or above the floor).
+    pub pixels: u64,
+    /// The luminance floor: 1 % of the image's mean luminance.
+    pub luminance_floor: f64,
+}
+
+impl From<film::ErrorEstimate> for ErrorStats {
+    fn from(e: film::ErrorEstimate) -> Self {
+        ErrorStats {
+            relative_standard_error: e.relative,
+            pixels: e.pixels,
+            luminance_floor: e.floor,
+        }
+    }
 }
 
 /// The schema name.

@@ -13,227 +13,28 @@
 //!   remaining samples). Each stored channel is then below 2^95 in magnitude; a film holds
 //!   at most 2^32 passes (pass indices are `u32`), so every sum stays below 2^127 and an
 //!   `i128` cannot overflow. Merging films adds sums with checked arithmetic all the same.
-//! - One second moment per pixel, for variance estimates: `Σ min(Y, 2^27)²` of the
-//!   sample's luminance `Y = 0.2126 R + 0.7152 G + 0.0722 B`, in units of 2^-40, in a
-//!   `u128` (each term below 2^94, so 2^32 of them stay below 2^126).
+//! - The sums are kept per **error group**: pass `p` adds to group `p mod 4`
+//!   ([`ERROR_GROUPS`]). The groups' means are independent estimates of the pixel (the
+//!   Sobol sampler scrambles each group with its own seed), which is what the error
+//!   estimate needs; the image is their sum.
+//! - With the surface layers (albedo, normal, depth), each sample also adds its first
+//!   visible surface's albedo, shading normal and depth, in the same fixed point (depth
+//!   clamped at [`MAX_SAMPLE`]), and the number of samples that hit a surface.
 //!
-//! That is 64 bytes per pixel (three `i128` sums and one `u128`), plus a sparse list of the
-//! pixels that had samples dropped.
+//! That is 192 bytes per pixel (three `i128` sums per group), 120 more with the surface
+//! layers, plus a sparse list of the pixels that had samples dropped.
 
 use std::collections::BTreeMap;
-use std::fmt;
-use std::ops::Range;
 
 use rayon::prelude::*;
 
-use super::Image;
+use super::sums::{add3, fixed3};
+use super::{ERROR_GROUPS, Image, PassSet, PixelSums, QUANTUM, SurfaceSample, SurfaceSums};
 use crate::math::Vec3;
 
 #[cfg(test)]
 #[path = "accum_tests.rs"]
 mod tests;
-
-/// Fractional bits of the fixed-point sums.
-pub const FRACTION_BITS: i32 = 40;
-/// The value of one unit of a fixed-point sum, 2^-40 ≈ 9.1e-13.
-pub const QUANTUM: f64 = 1.0 / (1u64 << FRACTION_BITS) as f64;
-/// Sample channels of this magnitude or more (2^55 ≈ 3.6e16) are dropped and counted.
-pub const MAX_SAMPLE: f32 = (1u64 << 55) as f32;
-/// The luminance is clamped at this value (2^27 ≈ 1.3e8) in the second moment.
-pub const MAX_MOMENT_LUMINANCE: f64 = (1u64 << 27) as f64;
-
-const SCALE: f64 = (1u64 << FRACTION_BITS) as f64;
-
-/// `round(v · 2^40)` (ties to even) of a finite `|v| < 2^55`, from the bits of `v`: the
-/// same integer as `(f64::from(v) * 2^40).round_ties_even() as i128`, without the slow
-/// float-to-i128 conversion.
-#[inline]
-fn to_fixed(v: f32) -> i128 {
-    let bits = v.to_bits();
-    let exp = ((bits >> 23) & 0xff) as i32;
-    let frac = bits & 0x7f_ffff;
-    // Subnormals have no implicit bit and the exponent of the smallest normal.
-    let (m, e) = if exp == 0 {
-        (frac, 1)
-    } else {
-        (frac | 0x80_0000, exp)
-    };
-    // |v| = m · 2^(e − 150), so |v| · 2^40 = m · 2^(e − 110).
-    let shift = e - 110;
-    let mag: i128 = if shift >= 0 {
-        i128::from(m) << shift
-    } else if shift > -32 {
-        let s = (-shift) as u32;
-        let (q, r) = (m >> s, m & ((1u32 << s) - 1));
-        let half = 1u32 << (s - 1);
-        i128::from(q + u32::from(r > half || (r == half && q & 1 == 1)))
-    } else {
-        0 // below a quarter of a quantum (m < 2^24 ≤ 2^31): rounds to 0
-    };
-    if bits >> 31 == 1 { -mag } else { mag }
-}
-
-/// The exact sums of one pixel: 64 bytes.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[repr(C)]
-pub struct PixelSums {
-    /// Σ of each channel, in units of [`QUANTUM`].
-    pub rgb: [i128; 3],
-    /// Σ of the clamped luminance squared, in units of [`QUANTUM`].
-    pub y2: u128,
-}
-
-impl PixelSums {
-    /// The sample as fixed-point terms, or `None` if it is to be dropped.
-    #[inline]
-    fn terms(v: Vec3) -> Option<PixelSums> {
-        let ok = |c: f32| c.is_finite() && c.abs() < MAX_SAMPLE;
-        if !(ok(v.x) && ok(v.y) && ok(v.z)) {
-            return None;
-        }
-        let y = 0.2126 * f64::from(v.x) + 0.7152 * f64::from(v.y) + 0.0722 * f64::from(v.z);
-        let y = y.abs().min(MAX_MOMENT_LUMINANCE);
-        Some(PixelSums {
-            rgb: [to_fixed(v.x), to_fixed(v.y), to_fixed(v.z)],
-            y2: (y * y * SCALE).round_ties_even() as u128,
-        })
-    }
-
-    #[inline]
-    fn add(&mut self, t: &PixelSums) {
-        // Cannot overflow within one film (see the module doc).
-        for (s, t) in self.rgb.iter_mut().zip(t.rgb) {
-            *s += t;
-        }
-        self.y2 += t.y2;
-    }
-
-    /// `self + other`, or `None` on overflow.
-    pub fn checked_add(&self, other: &PixelSums) -> Option<PixelSums> {
-        Some(PixelSums {
-            rgb: [
-                self.rgb[0].checked_add(other.rgb[0])?,
-                self.rgb[1].checked_add(other.rgb[1])?,
-                self.rgb[2].checked_add(other.rgb[2])?,
-            ],
-            y2: self.y2.checked_add(other.y2)?,
-        })
-    }
-
-    /// The 64 bytes of the state file (little-endian: r, g, b, y²).
-    pub fn to_le_bytes(&self) -> [u8; 64] {
-        let mut b = [0u8; 64];
-        for (i, s) in self.rgb.iter().enumerate() {
-            b[16 * i..16 * i + 16].copy_from_slice(&s.to_le_bytes());
-        }
-        b[48..].copy_from_slice(&self.y2.to_le_bytes());
-        b
-    }
-
-    /// Inverse of [`PixelSums::to_le_bytes`].
-    pub fn from_le_bytes(b: &[u8; 64]) -> PixelSums {
-        let word = |i: usize| -> [u8; 16] { b[16 * i..16 * i + 16].try_into().expect("16 bytes") };
-        PixelSums {
-            rgb: [
-                i128::from_le_bytes(word(0)),
-                i128::from_le_bytes(word(1)),
-                i128::from_le_bytes(word(2)),
-            ],
-            y2: u128::from_le_bytes(word(3)),
-        }
-    }
-}
-
-/// A set of pass indices as sorted, disjoint, non-adjacent half-open ranges.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct PassSet {
-    ranges: Vec<Range<u32>>,
-}
-
-impl PassSet {
-    /// No passes.
-    pub fn new() -> PassSet {
-        PassSet::default()
-    }
-
-    /// The ranges, sorted.
-    pub fn ranges(&self) -> &[Range<u32>] {
-        &self.ranges
-    }
-
-    /// How many passes.
-    pub fn count(&self) -> u64 {
-        self.ranges.iter().map(|r| u64::from(r.end - r.start)).sum()
-    }
-
-    /// True if `pass` is in the set.
-    pub fn contains(&self, pass: u32) -> bool {
-        self.ranges.iter().any(|r| r.contains(&pass))
-    }
-
-    /// The first range that shares a pass with `r`, if any.
-    pub fn overlap(&self, r: &Range<u32>) -> Option<Range<u32>> {
-        self.ranges
-            .iter()
-            .find(|s| s.start < r.end && r.start < s.end)
-            .cloned()
-    }
-
-    /// Adds the passes of `r`; `Err` with the range already held if they overlap.
-    pub fn insert(&mut self, r: Range<u32>) -> Result<(), Range<u32>> {
-        if r.is_empty() {
-            return Ok(());
-        }
-        if let Some(o) = self.overlap(&r) {
-            return Err(o);
-        }
-        let at = self.ranges.partition_point(|s| s.start < r.start);
-        self.ranges.insert(at, r);
-        // Join neighbours that touch.
-        let mut joined: Vec<Range<u32>> = Vec::with_capacity(self.ranges.len());
-        for s in self.ranges.drain(..) {
-            match joined.last_mut() {
-                Some(last) if last.end == s.start => last.end = s.end,
-                _ => joined.push(s),
-            }
-        }
-        self.ranges = joined;
-        Ok(())
-    }
-
-    /// The passes of `0..total` that are not in the set.
-    pub fn missing(&self, total: u32) -> PassSet {
-        let mut out = PassSet::new();
-        let mut next = 0;
-        for r in &self.ranges {
-            if r.start > next {
-                out.ranges.push(next..r.start.min(total));
-            }
-            next = next.max(r.end);
-        }
-        if next < total {
-            out.ranges.push(next..total);
-        }
-        out.ranges.retain(|r| !r.is_empty());
-        out
-    }
-}
-
-impl fmt::Display for PassSet {
-    /// `0..16, 32..64` (half-open), or `none`.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.ranges.is_empty() {
-            return f.write_str("none");
-        }
-        for (i, r) in self.ranges.iter().enumerate() {
-            if i > 0 {
-                f.write_str(", ")?;
-            }
-            write!(f, "{}..{}", r.start, r.end)?;
-        }
-        Ok(())
-    }
-}
 
 /// Where the first dropped sample was: the lowest pass, and in it the lowest pixel.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -255,23 +56,35 @@ pub struct Film {
     height: usize,
     /// `width * height` sums, row-major, `y = 0` (bottom row) first.
     pub(super) pixels: Vec<PixelSums>,
+    /// The surface layers' sums, when the film records them (same order).
+    pub(super) surface: Option<Vec<SurfaceSums>>,
     pub(super) passes: PassSet,
-    /// Pixels that had samples dropped, with how many (sparse: in a sound render it stays
-    /// empty).
-    pub(super) dropped: BTreeMap<u32, u32>,
+    /// Pixels that had samples dropped, with how many per error group (sparse: in a sound
+    /// render it stays empty).
+    pub(super) dropped: BTreeMap<u32, [u32; ERROR_GROUPS]>,
     pub(super) first_dropped: Option<DroppedAt>,
 }
 
 impl Film {
-    /// An empty film (all sums zero, no passes).
+    /// An empty film (all sums zero, no passes) of the image alone.
     pub fn new(width: usize, height: usize) -> Film {
         Film {
             width,
             height,
             pixels: vec![PixelSums::default(); width * height],
+            surface: None,
             passes: PassSet::new(),
             dropped: BTreeMap::new(),
             first_dropped: None,
+        }
+    }
+
+    /// An empty film that also records the surface layers (albedo, normal, depth) when
+    /// `surface` is true.
+    pub fn with_surface_layers(width: usize, height: usize, surface: bool) -> Film {
+        Film {
+            surface: surface.then(|| vec![SurfaceSums::default(); width * height]),
+            ..Film::new(width, height)
         }
     }
 
@@ -283,6 +96,11 @@ impl Film {
     /// Height in pixels.
     pub fn height(&self) -> usize {
         self.height
+    }
+
+    /// True when the film records the surface layers.
+    pub fn has_surface_layers(&self) -> bool {
+        self.surface.is_some()
     }
 
     /// Number of passes held.
@@ -301,41 +119,77 @@ impl Film {
         &self.pixels
     }
 
-    /// Adds pass number `pass`: `width * height` samples, row-major, `y = 0` (bottom) first.
+    /// The surface layers' exact sums, if recorded (same order as [`Film::sums`]).
+    pub fn surface_sums(&self) -> Option<&[SurfaceSums]> {
+        self.surface.as_deref()
+    }
+
+    /// Adds pass number `pass`: `width * height` samples, row-major, `y = 0` (bottom) first,
+    /// with their first visible surfaces when the film records the surface layers.
     ///
     /// A sample with a NaN, infinite or too large ([`MAX_SAMPLE`]) channel is dropped: it is
-    /// not added, and that pixel's mean is taken over its remaining samples. Returns how
-    /// many samples were dropped.
+    /// not added (nor its surface), and that pixel's mean is taken over its remaining
+    /// samples. Returns how many samples were dropped.
     ///
     /// # Panics
-    /// If `pass.len() != width * height` or the film already holds pass `pass` (renderer
-    /// bugs, not user errors).
-    pub fn add_pass(&mut self, pass: u32, samples: &[Vec3]) -> u64 {
+    /// If a slice's length is not `width * height`, `surfaces` is given exactly when the
+    /// film has no surface layers, or the film already holds pass `pass` (renderer bugs,
+    /// not user errors).
+    pub fn add_pass(
+        &mut self,
+        pass: u32,
+        samples: &[Vec3],
+        surfaces: Option<&[SurfaceSample]>,
+    ) -> u64 {
         assert_eq!(
             samples.len(),
             self.pixels.len(),
             "pass size does not match the film"
         );
+        assert_eq!(
+            surfaces.is_some(),
+            self.surface.is_some(),
+            "surface samples exactly when the film records them"
+        );
         assert!(
             self.passes.insert(pass..pass + 1).is_ok(),
             "pass {pass} added twice"
         );
-        let dropped: u64 = self
-            .pixels
-            .par_iter_mut()
-            .zip(samples.par_iter())
-            .map(|(sum, &v)| match PixelSums::terms(v) {
-                Some(t) => {
-                    sum.add(&t);
-                    0
-                }
-                None => 1,
-            })
-            .sum();
+        let group = pass as usize % ERROR_GROUPS;
+        let dropped: u64 = match (&mut self.surface, surfaces) {
+            (Some(layers), Some(surfaces)) => {
+                assert_eq!(surfaces.len(), samples.len(), "surface samples per pixel");
+                self.pixels
+                    .par_iter_mut()
+                    .zip(layers.par_iter_mut())
+                    .zip(samples.par_iter().zip(surfaces.par_iter()))
+                    .map(|((sum, layer), (&v, s))| match fixed3(v) {
+                        Some(t) => {
+                            add3(&mut sum.groups[group], &t);
+                            layer.add(&SurfaceSums::terms(s));
+                            0
+                        }
+                        None => 1,
+                    })
+                    .sum()
+            }
+            _ => self
+                .pixels
+                .par_iter_mut()
+                .zip(samples.par_iter())
+                .map(|(sum, &v)| match fixed3(v) {
+                    Some(t) => {
+                        add3(&mut sum.groups[group], &t);
+                        0
+                    }
+                    None => 1,
+                })
+                .sum(),
+        };
         if dropped > 0 {
             for (i, &v) in samples.iter().enumerate() {
-                if PixelSums::terms(v).is_none() {
-                    *self.dropped.entry(i as u32).or_insert(0) += 1;
+                if fixed3(v).is_none() {
+                    self.dropped.entry(i as u32).or_default()[group] += 1;
                     let at = DroppedAt {
                         pass,
                         pixel: i as u32,
@@ -349,7 +203,7 @@ impl Film {
 
     /// Samples dropped so far (non-finite or too large), over all pixels.
     pub fn dropped(&self) -> u64 {
-        self.dropped.values().map(|&n| u64::from(n)).sum()
+        self.dropped.values().flatten().map(|&n| u64::from(n)).sum()
     }
 
     /// The first dropped sample, if any, as (x, row from the top, pass).
@@ -360,29 +214,18 @@ impl Film {
         })
     }
 
-    /// Per pixel (top row first, like [`Film::mean`]), the estimated variance of the mean
-    /// luminance: the samples' variance from the second moment, over the sample count.
-    /// Assumes independent passes; with a low-discrepancy sampler it overstates the error.
-    /// 0 where a pixel has fewer than two samples.
-    pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
-        self.top_row_first(|s, n| {
-            if n < 2 {
-                return 0.0;
-            }
-            let n = n as f64;
-            let [r, g, b] = s.rgb.map(|c| c as f64 * QUANTUM / n);
-            let mean = 0.2126 * r + 0.7152 * g + 0.0722 * b;
-            let m2 = s.y2 as f64 * QUANTUM / n;
-            (m2 - mean * mean).max(0.0) / (n - 1.0)
-        })
-    }
-
     /// The mean of all passes as an [`Image`] (top row first). Black if no pass was added.
     pub fn mean(&self) -> Image {
-        let data = self.top_row_first(|s, n| {
+        let data = self.top_row_first(|i, n| {
+            let n: u64 = n.iter().sum();
             let scale = if n == 0 { 0.0 } else { QUANTUM / n as f64 };
-            s.rgb.map(|c| (c as f64 * scale) as f32)
+            self.pixels[i].rgb().map(|c| (c as f64 * scale) as f32)
         });
+        self.image(data)
+    }
+
+    /// An image of this film's size from pixels in top-row-first order.
+    pub(super) fn image(&self, data: Vec<[f32; 3]>) -> Image {
         Image {
             width: self.width,
             height: self.height,
@@ -390,19 +233,22 @@ impl Film {
         }
     }
 
-    /// `f(sums, samples)` of every pixel, top row first (the order of [`Image`]), where
-    /// `samples` is the passes held less the pixel's dropped samples.
-    fn top_row_first<T>(&self, f: impl Fn(&PixelSums, u64) -> T) -> Vec<T> {
-        let passes = self.passes.count();
+    /// `f(pixel index, samples per error group)` of every pixel, top row first (the order
+    /// of [`Image`]), where a group's samples are its passes less the pixel's dropped ones.
+    pub(super) fn top_row_first<T>(&self, f: impl Fn(usize, [u64; ERROR_GROUPS]) -> T) -> Vec<T> {
+        let per_group = self.passes.count_by_group::<ERROR_GROUPS>();
         let mut out = Vec::with_capacity(self.pixels.len());
         if self.width > 0 {
-            for (y, row) in self.pixels.chunks_exact(self.width).enumerate().rev() {
-                out.extend(row.iter().enumerate().map(|(x, s)| {
-                    let i = (y * self.width + x) as u32;
-                    f(
-                        s,
-                        passes - self.dropped.get(&i).map_or(0, |&d| u64::from(d)),
-                    )
+            for y in (0..self.height).rev() {
+                out.extend((0..self.width).map(|x| {
+                    let i = y * self.width + x;
+                    let mut n = per_group;
+                    if let Some(d) = self.dropped.get(&(i as u32)) {
+                        for g in 0..ERROR_GROUPS {
+                            n[g] = n[g].saturating_sub(u64::from(d[g]));
+                        }
+                    }
+                    f(i, n)
                 }));
             }
         }

@@ -1,7 +1,8 @@
 //! The film's exactness: any grouping of passes gives the same bits.
 
 use super::*;
-use crate::film::{StateReader, write_state};
+use crate::film::sums::to_fixed;
+use crate::film::{Layer, MAX_SAMPLE, StateReader, write_state};
 use rand_core::Rng;
 
 /// Deterministic samples with a wide dynamic range: mostly 0..1, some fireflies up to
@@ -27,10 +28,26 @@ fn pass_samples(w: usize, h: usize, pass: u32) -> Vec<Vec3> {
     (0..w * h).map(|i| sample(i, pass)).collect()
 }
 
+/// A deterministic first visible surface: some misses, some far depths.
+fn surface(pixel: usize, pass: u32) -> SurfaceSample {
+    let mut rng = rand_pcg::Pcg32::new(pixel as u64 * 31 + u64::from(pass), 0x5851f42d4c957f2d);
+    let mut u = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+    if u() < 0.2 {
+        return SurfaceSample::MISS;
+    }
+    SurfaceSample {
+        albedo: Vec3::new(u(), u(), u()),
+        normal: Vec3::new(u() - 0.5, u() - 0.5, u() - 0.5).normalize(),
+        depth: u() * 1e3 + if u() < 0.1 { 1e20 } else { 0.0 },
+    }
+}
+
+/// A film of the given passes, recording the surface layers too.
 fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
-    let mut f = Film::new(w, h);
+    let mut f = Film::with_surface_layers(w, h, true);
     for p in passes {
-        f.add_pass(p, &pass_samples(w, h, p));
+        let surfaces: Vec<SurfaceSample> = (0..w * h).map(|i| surface(i, p)).collect();
+        f.add_pass(p, &pass_samples(w, h, p), Some(&surfaces));
     }
     f
 }
@@ -39,7 +56,7 @@ fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
 fn merged(films: &[Film], order: &[usize]) -> Film {
     let dir = tempfile::tempdir().expect("tempdir");
     let header = crate::film::state::test_header(films[0].width(), films[0].height(), 64);
-    let mut out = Film::new(films[0].width(), films[0].height());
+    let mut out = Film::with_surface_layers(films[0].width(), films[0].height(), true);
     for &i in order {
         let path = dir.path().join(format!("s{i}.plstate"));
         write_state(&films[i], &header, &path).expect("write state");
@@ -53,12 +70,17 @@ fn merged(films: &[Film], order: &[usize]) -> Film {
 
 fn assert_same_bits(a: &Film, b: &Film, what: &str) {
     assert_eq!(a.sums(), b.sums(), "{what}: sums");
+    assert_eq!(a.surface_sums(), b.surface_sums(), "{what}: surface sums");
     assert_eq!(a.dropped, b.dropped, "{what}: dropped samples");
     assert_eq!(a.first_dropped, b.first_dropped, "{what}: first dropped");
     assert_eq!(a.pass_set(), b.pass_set(), "{what}: passes");
     let (ma, mb) = (a.mean(), b.mean());
     let bits = |m: &Image| -> Vec<u32> { m.data.iter().flatten().map(|c| c.to_bits()).collect() };
     assert_eq!(bits(&ma), bits(&mb), "{what}: image bits");
+    for layer in Layer::ALL {
+        let (la, lb) = (a.layer_image(layer).unwrap(), b.layer_image(layer).unwrap());
+        assert_eq!(bits(&la), bits(&lb), "{what}: {} layer bits", layer.name());
+    }
 }
 
 #[test]
@@ -110,7 +132,7 @@ fn mean_of_many_passes_is_exact() {
     let (lo, hi) = (0.1f32, 1.0e4f32);
     for i in 0..20_000u32 {
         let v = if i % 2 == 0 { lo } else { hi };
-        film.add_pass(i, &[Vec3::splat(v); 6]);
+        film.add_pass(i, &[Vec3::splat(v); 6], None);
     }
     let exact = ((f64::from(lo) + f64::from(hi)) / 2.0) as f32;
     for p in &film.mean().data {
@@ -125,7 +147,7 @@ fn bad_samples_are_dropped_and_located() {
     let mut film = Film::new(2, 2);
     let big = MAX_SAMPLE;
     let below = f32::from_bits(MAX_SAMPLE.to_bits() - 1);
-    assert_eq!(film.add_pass(5, &[Vec3::splat(1.0); 4]), 0);
+    assert_eq!(film.add_pass(5, &[Vec3::splat(1.0); 4], None), 0);
     assert_eq!(
         film.add_pass(
             3,
@@ -134,7 +156,8 @@ fn bad_samples_are_dropped_and_located() {
                 Vec3::new(0.0, big, 0.0),
                 Vec3::ONE,
                 Vec3::splat(below)
-            ]
+            ],
+            None
         ),
         1
     );
@@ -146,7 +169,8 @@ fn bad_samples_are_dropped_and_located() {
                 Vec3::ONE,
                 Vec3::new(0.0, 0.0, f32::NEG_INFINITY),
                 Vec3::ONE
-            ]
+            ],
+            None
         ),
         2
     );
@@ -183,18 +207,27 @@ fn pass_sets_join_and_refuse_overlaps() {
 
 #[test]
 fn merging_overflowing_sums_is_an_error() {
-    let p = PixelSums {
-        rgb: [i128::MAX - 5, 0, 0],
-        y2: 0,
-    };
-    let one = PixelSums {
-        rgb: [6, 0, 0],
-        y2: 0,
-    };
+    let mut p = PixelSums::default();
+    p.groups[2] = [i128::MAX - 5, 0, 0];
+    let mut one = PixelSums::default();
+    one.groups[2] = [6, 0, 0];
     assert_eq!(p.checked_add(&one), None);
     assert_eq!(p.checked_add(&PixelSums::default()), Some(p));
-    let b = p.to_le_bytes();
-    assert_eq!(PixelSums::from_le_bytes(&b), p);
+    let mut b = Vec::new();
+    p.write_le(&mut b);
+    assert_eq!(b.len(), PixelSums::BYTES);
+    assert_eq!(PixelSums::read_le(&b), p);
+    let s = SurfaceSums {
+        albedo: [1, -2, 3],
+        normal: [i128::MIN, 0, i128::MAX],
+        depth: 7,
+        hits: u64::MAX,
+    };
+    let mut b = Vec::new();
+    s.write_le(&mut b);
+    assert_eq!(b.len(), SurfaceSums::BYTES);
+    assert_eq!(SurfaceSums::read_le(&b), s);
+    assert_eq!(s.checked_add(&s), None);
 }
 
 #[test]
@@ -202,12 +235,7 @@ fn fixed_point_conversion_matches_its_definition() {
     let reference = |v: f32| (f64::from(v) * (1u64 << 40) as f64).round_ties_even() as i128;
     let mut rng = rand_pcg::Pcg32::new(1, 2);
     let check = |v: f32| {
-        assert_eq!(
-            super::to_fixed(v),
-            reference(v),
-            "{v:e} ({:#x})",
-            v.to_bits()
-        );
+        assert_eq!(to_fixed(v), reference(v), "{v:e} ({:#x})", v.to_bits());
     };
     // Every exponent, from subnormals to just below 2^55, both signs, random mantissas;
     // and the ties: odd multiples of half a quantum.
@@ -225,15 +253,4 @@ fn fixed_point_conversion_matches_its_definition() {
     check(0.0);
     check(-0.0);
     check(f32::from_bits(MAX_SAMPLE.to_bits() - 1));
-}
-
-#[test]
-fn variance_of_the_mean_from_the_second_moment() {
-    // One pixel, samples 1 and 3 (luminance = the value): variance 2, of the mean 1.
-    let mut film = Film::new(1, 1);
-    film.add_pass(0, &[Vec3::splat(1.0)]);
-    assert_eq!(film.luminance_variance_of_mean(), vec![0.0]);
-    film.add_pass(1, &[Vec3::splat(3.0)]);
-    let v = film.luminance_variance_of_mean()[0];
-    assert!((v - 1.0).abs() < 1e-9, "{v}");
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use image::{ImageFormat, Rgb};
 use tempfile::NamedTempFile;
 
-use super::{FilmError, Format, Image};
+use super::{FilmError, Format, Image, LayerImage};
 
 /// The exact sRGB opto-electronic transfer function (IEC 61966-2-1): linear → encoded.
 /// Not clamped; callers clamp to `[0, 1]` before quantising.
@@ -55,16 +55,12 @@ pub fn check_writable(path: &Path) -> Result<(), FilmError> {
 /// Writes `bytes` to `path` the way images are written: a temporary file beside it,
 /// flushed to disk, renamed over it.
 pub fn write_file_atomically(path: &Path, bytes: &[u8]) -> Result<(), FilmError> {
-    let io_err = |source| FilmError::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let dir = existing_parent(path)?;
-    let mut tmp = temp_file_in(path, &dir)?;
-    tmp.write_all(bytes).map_err(io_err)?;
-    tmp.as_file().sync_all().map_err(io_err)?;
-    tmp.persist(path).map_err(|e| io_err(e.error))?;
-    Ok(())
+    write_encoded(path, |out| {
+        out.write_all(bytes).map_err(|source| FilmError::Io {
+            path: path.to_path_buf(),
+            source,
+        })
+    })
 }
 
 /// Writes `img` to `path` in the format its extension names.
@@ -85,14 +81,52 @@ pub fn write_image_with(
     path: &Path,
     meta: &BTreeMap<String, String>,
 ) -> Result<(), FilmError> {
-    let meta: Vec<(&str, &str)> = meta
-        .iter()
+    let meta = clean_meta(meta);
+    let format = Format::from_path(path)?;
+    img.validate(path)?;
+    write_encoded(path, |out| match format {
+        Format::Exr => write_exr(img, &[], &meta, out, path),
+        Format::Png => write_png(img, &meta, out, path),
+        Format::Hdr => write_hdr(img, &meta, out, path),
+    })
+}
+
+/// [`write_image_with`] for an EXR file holding `layers` as more channels.
+pub(super) fn write_exr_file(
+    img: &Image,
+    layers: &[LayerImage],
+    path: &Path,
+    meta: &BTreeMap<String, String>,
+) -> Result<(), FilmError> {
+    let meta = clean_meta(meta);
+    img.validate(path)?;
+    for l in layers {
+        if (l.image.width, l.image.height) != (img.width, img.height) {
+            return Err(FilmError::InvalidImage {
+                path: path.to_path_buf(),
+                reason: format!("layer {} is not the image's size", l.layer.name()),
+            });
+        }
+        l.image.validate(path)?;
+    }
+    write_encoded(path, |out| write_exr(img, layers, &meta, out, path))
+}
+
+/// The metadata entries a text field can hold (ASCII, no line breaks, no `=` in keys).
+fn clean_meta(meta: &BTreeMap<String, String>) -> Vec<(&str, &str)> {
+    meta.iter()
         .filter(|(k, v)| k.is_ascii() && v.is_ascii() && !k.is_empty() && k.len() < 80)
         .filter(|(k, v)| !(k.contains(['\n', '=']) || v.contains('\n')))
         .map(|(k, v)| (k.as_str(), v.as_str()))
-        .collect();
-    let format = Format::from_path(path)?;
-    img.validate(path)?;
+        .collect()
+}
+
+/// Runs `encode` into a temporary file beside `path`, flushes it to disk and renames it
+/// over `path`; on error the temporary file is removed.
+fn write_encoded(
+    path: &Path,
+    encode: impl FnOnce(&mut BufWriter<&mut File>) -> Result<(), FilmError>,
+) -> Result<(), FilmError> {
     if path.is_dir() {
         return Err(FilmError::IsDirectory {
             path: path.to_path_buf(),
@@ -106,11 +140,7 @@ pub fn write_image_with(
     };
     {
         let mut out = BufWriter::new(tmp.as_file_mut());
-        match format {
-            Format::Exr => write_exr(img, &meta, &mut out, path)?,
-            Format::Png => write_png(img, &meta, &mut out, path)?,
-            Format::Hdr => write_hdr(img, &meta, &mut out, path)?,
-        }
+        encode(&mut out)?;
         out.flush().map_err(io_err)?;
     }
     tmp.as_file().sync_all().map_err(io_err)?;
@@ -170,13 +200,15 @@ pub(super) fn temp_file_in(path: &Path, dir: &Path) -> Result<NamedTempFile, Fil
 
 fn write_exr(
     img: &Image,
+    layers: &[LayerImage],
     meta: &[(&str, &str)],
     out: &mut BufWriter<&mut File>,
     path: &Path,
 ) -> Result<(), FilmError> {
     use exr::meta::attribute::{AttributeValue, Text};
     use exr::prelude::{
-        Encoding, Image as ExrImage, LineOrder, SpecificChannels, Vec2, WritableImage,
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image as ExrImage, Layer, LayerAttributes,
+        LineOrder, SmallVec, WritableImage,
     };
     // Blocks in increasing order: the parallel encoder would otherwise write them in the
     // order they finish, so the same image could give different files.
@@ -184,11 +216,32 @@ fn write_exr(
         line_order: LineOrder::Increasing,
         ..Encoding::FAST_LOSSLESS
     };
-    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-        let [r, g, b] = img.data[y * img.width + x];
-        (r, g, b)
-    });
-    let mut image = ExrImage::from_encoded_channels((img.width, img.height), encoding, channels);
+    let channel = |name: String, data: &[[f32; 3]], c: usize| {
+        AnyChannel::new(
+            name.as_str(),
+            FlatSamples::F32(data.iter().map(|p| p[c]).collect()),
+        )
+    };
+    let mut list: SmallVec<[AnyChannel<FlatSamples>; 4]> = SmallVec::new();
+    for (c, name) in ["R", "G", "B"].into_iter().enumerate() {
+        list.push(channel(name.to_string(), &img.data, c));
+    }
+    for l in layers {
+        for (c, suffix) in l.layer.channels().iter().enumerate() {
+            list.push(channel(
+                format!("{}.{suffix}", l.layer.name()),
+                &l.image.data,
+                c,
+            ));
+        }
+    }
+    let layer = Layer::new(
+        (img.width, img.height),
+        LayerAttributes::default(),
+        encoding,
+        AnyChannels::sort(list),
+    );
+    let mut image = ExrImage::from_layer(layer);
     // One text attribute, `pathlight`, of `key=value` lines: the crate keeps attributes in
     // a hash map and writes them in its random order, and the same image must give the
     // same bytes.

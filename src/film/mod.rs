@@ -20,26 +20,34 @@
 
 mod accum;
 mod diff;
+mod estimate;
 mod io;
+mod layers;
+mod passes;
 mod state;
 mod state_read;
+mod sums;
 #[cfg(test)]
 mod tests;
 
 use std::path::{Path, PathBuf};
 
-pub use accum::{
-    DroppedAt, FRACTION_BITS, Film, MAX_MOMENT_LUMINANCE, MAX_SAMPLE, PassSet, PixelSums, QUANTUM,
-};
+pub use accum::{DroppedAt, Film};
 pub use diff::{DEFAULT_DIFF_THRESHOLD, DiffStats, block_means, diff, diff_with_threshold, rmse};
+pub use estimate::{ErrorEstimate, RELATIVE_ERROR_FLOOR};
 pub use io::{
     check_output_path, check_writable, linear_to_srgb, read_image, srgb_to_linear,
     write_file_atomically, write_image, write_image_with,
 };
+pub use layers::{Layer, LayerImage, LayerSet, layer_path, write_layered};
+pub use passes::PassSet;
 pub use state::{
     STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, check_state_path, write_state,
 };
 pub use state_read::StateReader;
+pub use sums::{
+    ERROR_GROUPS, FRACTION_BITS, MAX_SAMPLE, PixelSums, QUANTUM, SurfaceSample, SurfaceSums,
+};
 
 /// Errors from writing, reading or comparing images. File errors name the file.
 #[derive(Debug, thiserror::Error)]

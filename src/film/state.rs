@@ -8,8 +8,9 @@
 //! | 8 | magic `PLSTATE\n` |
 //! | 4 | header length `H` (at most 1 MiB) |
 //! | `H` | the [`StateHeader`], UTF-8 JSON |
-//! | 64 per pixel | [`PixelSums`]: r, g, b (`i128`), y² (`u128`), film row 0 (bottom) first |
-//! | 8 per entry | dropped samples: pixel (`u32`), count (`u32`), `dropped_pixels` entries |
+//! | 192 per pixel | [`PixelSums`]: r, g, b (`i128`) of each of the 4 error groups, film row 0 (bottom) first |
+//! | 120 per pixel | only with `surface_layers`: [`SurfaceSums`] (albedo, normal, depth: `i128`; hits: `u64`) |
+//! | 20 per entry | dropped samples: pixel (`u32`), count per error group (4 × `u32`), `dropped_pixels` entries |
 //! | 32 | BLAKE3 of every byte before it |
 //!
 //! The header also holds the BLAKE3 of the data (pixels and dropped entries). Files are
@@ -23,8 +24,8 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::FilmError;
-use super::accum::{Film, PassSet};
 use super::io::{existing_parent, temp_file_in};
+use super::{ERROR_GROUPS, Film, PassSet, PixelSums, SurfaceSums};
 
 #[cfg(test)]
 #[path = "state_tests.rs"]
@@ -33,10 +34,11 @@ mod tests;
 /// The first bytes of every state file.
 pub const STATE_MAGIC: &[u8; 8] = b"PLSTATE\n";
 /// The layout version this build reads and writes.
-pub const STATE_FORMAT_VERSION: u32 = 1;
+pub const STATE_FORMAT_VERSION: u32 = 2;
 pub(super) const MAX_HEADER_BYTES: u32 = 1 << 20;
-pub(super) const PIXEL_BYTES: u64 = 64;
-pub(super) const DROPPED_BYTES: u64 = 8;
+pub(super) const PIXEL_BYTES: u64 = PixelSums::BYTES as u64;
+pub(super) const SURFACE_BYTES: u64 = SurfaceSums::BYTES as u64;
+pub(super) const DROPPED_BYTES: u64 = 4 + 4 * ERROR_GROUPS as u64;
 pub(super) const TRAILER_BYTES: u64 = 32;
 
 /// What a state file's sums are: everything that must agree for two states to merge.
@@ -69,6 +71,8 @@ pub struct StateHeader {
     pub backend: BTreeMap<String, String>,
     /// The images the render writes (a resumed render writes them again by default).
     pub outputs: Vec<String>,
+    /// True when the file holds the surface layers' sums (albedo, normal, depth).
+    pub surface_layers: bool,
     /// Entries in the dropped-sample list.
     pub dropped_pixels: u64,
     /// The first dropped sample, `[pass, pixel]`.
@@ -220,6 +224,7 @@ pub fn write_state(film: &Film, header: &StateHeader, path: &Path) -> Result<(),
         .iter()
         .map(|r| [r.start, r.end])
         .collect();
+    header.surface_layers = film.has_surface_layers();
     header.dropped_pixels = film.dropped.len() as u64;
     header.first_dropped = film.first_dropped.map(|d| [d.pass, d.pixel]);
     header.data_blake3 = {
@@ -250,12 +255,28 @@ pub fn write_state(film: &Film, header: &StateHeader, path: &Path) -> Result<(),
 }
 
 fn write_data(film: &Film, out: &mut impl Write) -> io::Result<()> {
-    for p in &film.pixels {
-        out.write_all(&p.to_le_bytes())?;
+    let mut buf = Vec::with_capacity(PixelSums::BYTES * 4096);
+    for chunk in film.pixels.chunks(4096) {
+        buf.clear();
+        for p in chunk {
+            p.write_le(&mut buf);
+        }
+        out.write_all(&buf)?;
     }
-    for (&pixel, &count) in &film.dropped {
+    if let Some(surface) = &film.surface {
+        for chunk in surface.chunks(4096) {
+            buf.clear();
+            for s in chunk {
+                s.write_le(&mut buf);
+            }
+            out.write_all(&buf)?;
+        }
+    }
+    for (&pixel, counts) in &film.dropped {
         out.write_all(&pixel.to_le_bytes())?;
-        out.write_all(&count.to_le_bytes())?;
+        for n in counts {
+            out.write_all(&n.to_le_bytes())?;
+        }
     }
     Ok(())
 }
@@ -303,6 +324,7 @@ pub(crate) fn test_header(w: usize, h: usize, total: u32) -> StateHeader {
         settings: Default::default(),
         backend: Default::default(),
         outputs: Vec::new(),
+        surface_layers: false,
         dropped_pixels: 0,
         first_dropped: None,
         data_blake3: String::new(),

@@ -5,11 +5,11 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use super::accum::{DroppedAt, Film, PassSet, PixelSums};
 use super::state::{
-    DROPPED_BYTES, MAX_HEADER_BYTES, PIXEL_BYTES, STATE_FORMAT_VERSION, STATE_MAGIC, StateError,
-    StateHeader, TRAILER_BYTES, invalid,
+    DROPPED_BYTES, MAX_HEADER_BYTES, PIXEL_BYTES, STATE_FORMAT_VERSION, STATE_MAGIC, SURFACE_BYTES,
+    StateError, StateHeader, TRAILER_BYTES, invalid,
 };
+use super::{DroppedAt, ERROR_GROUPS, Film, PassSet, PixelSums, SurfaceSums};
 
 /// An open state file whose header has been read and checked; [`StateReader::add_into`]
 /// streams its data into a film.
@@ -108,6 +108,11 @@ impl StateReader {
         let expected = 12
             + u64::from(len)
             + pixels * PIXEL_BYTES
+            + if header.surface_layers {
+                pixels * SURFACE_BYTES
+            } else {
+                0
+            }
             + header.dropped_pixels * DROPPED_BYTES
             + TRAILER_BYTES;
         if meta.len() != expected {
@@ -177,47 +182,69 @@ impl StateReader {
                 ));
             }
         }
+        if film.has_surface_layers() != self.header.surface_layers {
+            let (file, film) = if self.header.surface_layers {
+                ("holds", "does not")
+            } else {
+                ("does not hold", "does")
+            };
+            return Err(invalid(
+                &path,
+                format!(
+                    "the file {file} the surface layers (albedo, normal, depth) and the render it joins {film}"
+                ),
+            ));
+        }
         let damaged = |what: &str| invalid(&path, format!("damaged data: {what}"));
         let mut data = blake3::Hasher::new();
-        let mut buf = vec![0u8; 64 * 4096];
-        let mut done = 0;
-        while done < film.pixels.len() {
-            let n = (film.pixels.len() - done).min(4096);
-            let bytes = &mut buf[..n * 64];
+        let mut read = |bytes: &mut [u8]| -> Result<(), StateError> {
             self.file.read_exact(bytes).map_err(|e| StateError::Io {
                 path: path.clone(),
                 source: e,
             })?;
             data.update(bytes);
             self.whole.update(bytes);
-            for (dst, src) in film.pixels[done..done + n]
-                .iter_mut()
-                .zip(bytes.chunks_exact(64))
-            {
-                let add = PixelSums::from_le_bytes(src.try_into().expect("64 bytes"));
+            Ok(())
+        };
+        let mut buf = vec![0u8; PixelSums::BYTES * 4096];
+        for chunk in film.pixels.chunks_mut(4096) {
+            let bytes = &mut buf[..chunk.len() * PixelSums::BYTES];
+            read(bytes)?;
+            for (dst, src) in chunk.iter_mut().zip(bytes.chunks_exact(PixelSums::BYTES)) {
                 *dst = dst
-                    .checked_add(&add)
+                    .checked_add(&PixelSums::read_le(src))
                     .ok_or_else(|| damaged("a pixel sum overflows"))?;
             }
-            done += n;
         }
+        if let Some(surface) = &mut film.surface {
+            for chunk in surface.chunks_mut(4096) {
+                let bytes = &mut buf[..chunk.len() * SurfaceSums::BYTES];
+                read(bytes)?;
+                for (dst, src) in chunk.iter_mut().zip(bytes.chunks_exact(SurfaceSums::BYTES)) {
+                    *dst = dst
+                        .checked_add(&SurfaceSums::read_le(src))
+                        .ok_or_else(|| damaged("a surface layer sum overflows"))?;
+                }
+            }
+        }
+        let pixels = film.pixels.len();
+        let held = film.passes.count_by_group::<ERROR_GROUPS>();
         for _ in 0..self.header.dropped_pixels {
-            let mut e = [0u8; 8];
-            self.file.read_exact(&mut e).map_err(|e| StateError::Io {
-                path: path.clone(),
-                source: e,
-            })?;
-            data.update(&e);
-            self.whole.update(&e);
-            let pixel = u32::from_le_bytes(e[..4].try_into().expect("4 bytes"));
-            let count = u32::from_le_bytes(e[4..].try_into().expect("4 bytes"));
-            if pixel as usize >= film.pixels.len() || count == 0 {
+            let mut e = [0u8; DROPPED_BYTES as usize];
+            read(&mut e)?;
+            let word = |i: usize| u32::from_le_bytes(e[4 * i..4 * i + 4].try_into().expect("4"));
+            let pixel = word(0);
+            let counts: [u32; ERROR_GROUPS] = std::array::from_fn(|g| word(g + 1));
+            if pixel as usize >= pixels || counts.iter().all(|&n| n == 0) {
                 return Err(damaged("a dropped-sample entry is out of range"));
             }
-            let slot = film.dropped.entry(pixel).or_insert(0);
-            *slot = slot
-                .checked_add(count)
-                .ok_or_else(|| damaged("dropped-sample count overflows"))?;
+            let slot = film.dropped.entry(pixel).or_default();
+            for g in 0..ERROR_GROUPS {
+                slot[g] = slot[g]
+                    .checked_add(counts[g])
+                    .filter(|&n| u64::from(n) <= held[g])
+                    .ok_or_else(|| damaged("more dropped samples than passes"))?;
+            }
         }
         if let Some([pass, pixel]) = self.header.first_dropped {
             let at = DroppedAt { pass, pixel };
@@ -242,7 +269,11 @@ impl StateReader {
 
     /// Reads the whole file into a new film.
     pub fn into_film(self) -> Result<Film, StateError> {
-        let mut film = Film::new(self.header.width as usize, self.header.height as usize);
+        let mut film = Film::with_surface_layers(
+            self.header.width as usize,
+            self.header.height as usize,
+            self.header.surface_layers,
+        );
         self.add_into(&mut film)?;
         Ok(film)
     }

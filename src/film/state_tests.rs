@@ -9,7 +9,7 @@ fn written(dir: &Path) -> (PathBuf, Film) {
     for p in 0..3 {
         let mut s = vec![Vec3::new(0.25, 0.5 * p as f32, 2.0); 12];
         s[5] = Vec3::splat(f32::NAN);
-        film.add_pass(p, &s);
+        film.add_pass(p, &s, None);
     }
     let path = dir.join("a.plstate");
     write_state(&film, &test_header(4, 3, 8), &path).expect("write");

@@ -116,7 +116,7 @@ fn film_bottom_row_is_last_row_of_file() {
             }
         })
         .collect();
-    film.add_pass(0, &pass);
+    film.add_pass(0, &pass, None);
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("film.png");
     write_image(&film.mean(), &path).expect("write");

@@ -80,7 +80,7 @@ fn trace(
 ) -> Vec3 {
     let u = sampler.next_2d();
     let ray = scene.camera.ray(scene.width, scene.height, x, y, u.x, u.y);
-    tracer.radiance(&ray, sampler, counts)
+    tracer.radiance(&ray, sampler, counts, None)
 }
 
 fn check_radiance(l: Vec3, tame: bool, at: impl Fn() -> String) {

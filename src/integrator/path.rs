@@ -14,6 +14,7 @@
 
 use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
+use crate::film::SurfaceSample;
 use crate::light::{Light, geometry_factor};
 use crate::material::{Brdf, Microfacet};
 use crate::math::{Ray, Vec2, Vec3};
@@ -80,14 +81,29 @@ impl<'a> PathTracer<'a> {
         self.strategy
     }
 
-    /// One radiance sample along `ray`, drawing random numbers from `sampler`.
-    pub fn radiance<S: Sampler>(&self, ray: &Ray, sampler: &mut S, counts: &mut RayCounts) -> Vec3 {
+    /// One radiance sample along `ray`, drawing random numbers from `sampler`. When
+    /// `visible` is given, the first surface the ray hits is recorded there (as pbrt's
+    /// `VisibleSurface`: albedo, shading normal, distance); it is left alone on a miss.
+    pub fn radiance<S: Sampler>(
+        &self,
+        ray: &Ray,
+        sampler: &mut S,
+        counts: &mut RayCounts,
+        visible: Option<&mut SurfaceSample>,
+    ) -> Vec3 {
         counts.primary += 1;
         let Some(hit) = self.accel.intersect(ray) else {
             return Vec3::ZERO;
         };
         let mut p = self.scene.surface(ray, &hit);
         let mut mat = *self.scene.material_of(hit.geom);
+        if let Some(v) = visible {
+            *v = SurfaceSample {
+                albedo: mat.emission.map_or(mat.kd + mat.ks, |le| le.min(Vec3::ONE)),
+                normal: p.ns,
+                depth: hit.t * ray.dir.length(),
+            };
+        }
         if let Some(le) = mat.emission {
             return le;
         }

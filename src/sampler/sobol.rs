@@ -23,6 +23,7 @@
 //! and four table look-ups — no loops, no allocation.
 
 use super::{Sampler, key, unit_f32};
+use crate::film::ERROR_GROUPS;
 use crate::math::Vec2;
 
 /// The Sobol sampler of one pixel sample.
@@ -36,12 +37,18 @@ pub struct SobolSampler {
 }
 
 impl SobolSampler {
-    /// The sample for `pixel` (row-major index) in `pass` (the point's index; passes past
-    /// 2^32 wrap around), under a user `seed` (the scramble seed).
+    /// The sample for `pixel` (row-major index) in `pass`, under a user `seed`.
+    ///
+    /// Passes are dealt to the film's [`ERROR_GROUPS`] interleaved groups (pass `p` to
+    /// group `p mod 4`), and each group is its own randomised point set: its scrambles are
+    /// keyed by (seed, pixel, group) and its `k`-th pass takes point `k` (`p div 4`; points
+    /// past 2^32 wrap around). The groups' means are then independent, which the film's
+    /// error estimate needs, and each keeps the stratification of its points.
     pub fn new(seed: u64, pixel: u64, pass: u64) -> Self {
+        let groups = ERROR_GROUPS as u64;
         SobolSampler {
-            key: key(seed, pixel),
-            rindex: (pass as u32).reverse_bits(),
+            key: key(seed, pixel.wrapping_mul(groups) + pass % groups),
+            rindex: ((pass / groups) as u32).reverse_bits(),
             slot: 0,
         }
     }

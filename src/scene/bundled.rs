@@ -77,3 +77,45 @@ pub fn analytic_scene(le: f32, radius: f32, d: f32, rho: f32) -> Scene {
         }],
     }
 }
+
+/// A closed diffuse sphere (radius `big`, albedo `rho`) around a sphere light (radiance
+/// `le`, radius `r`) at its centre; the camera, between the two, looks at the wall.
+///
+/// Every wall point sees the light over the projected solid angle `π s`, `s = (r/big)²`,
+/// and the (uniformly lit) wall over the rest, so the wall's radiance solves
+/// `L = ρ (Le s + L (1 − s))`: `L = ρ Le s / (1 − ρ (1 − s))`, a sum over every bounce,
+/// returned beside the scene (a 1 × 1 image; every pixel of a larger one sees the same).
+pub fn closed_sphere_scene(le: f32, r: f32, big: f32, rho: f32) -> (Scene, f64) {
+    let light = Sphere {
+        center: Vec3::ZERO,
+        radius: r,
+        material: 1,
+    };
+    let wall = Sphere {
+        center: Vec3::ZERO,
+        radius: big,
+        material: 0,
+    };
+    let scene = Scene {
+        width: 1,
+        height: 1,
+        camera: Camera {
+            eye: Vec3::new(0.0, 0.0, 0.5 * (r + big)),
+            orientation: Quat::from_rotation_x(std::f32::consts::PI),
+            ry: 1e-4,
+        },
+        materials: vec![
+            Material::diffuse(Vec3::splat(rho)),
+            Material::light(Vec3::splat(le)),
+        ],
+        shapes: vec![Shape::Sphere(wall), Shape::Sphere(light)],
+        lights: vec![SphereLight {
+            shape: 1,
+            center: light.center,
+            radius: r,
+            radiance: Vec3::splat(le),
+        }],
+    };
+    let (rho, le, s) = (rho as f64, le as f64, (r as f64 / big as f64).powi(2));
+    (scene, rho * le * s / (1.0 - rho * (1.0 - s)))
+}

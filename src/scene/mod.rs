@@ -17,7 +17,7 @@ mod shape;
 mod source;
 mod summary;
 
-pub use bundled::{analytic_scene, bundled_test_scene};
+pub use bundled::{analytic_scene, bundled_test_scene, closed_sphere_scene};
 pub use error::SceneError;
 pub use mesh::box_mesh;
 pub use scale::{scale_scene, write_scale_series};

@@ -78,25 +78,46 @@ fn is_0k2_net(points: &[Vec2], k: u32) -> bool {
     })
 }
 
+/// Pass number `k` of error group `group` (passes are dealt to the groups in turn).
+fn group_pass(group: u64, k: u64) -> u64 {
+    k * ERROR_GROUPS as u64 + group
+}
+
 #[test]
-fn every_aligned_block_of_passes_is_a_0k2_net() {
+fn every_aligned_block_of_a_groups_passes_is_a_0k2_net() {
     // The index shuffle maps aligned blocks onto aligned blocks and the Owen scramble keeps
-    // the net: the first 2^k passes, and the next 2^k, are (0, k, 2)-nets in every slot.
+    // the net: in each error group, its first 2^k passes, and its next 2^k, are
+    // (0, k, 2)-nets in every slot.
     for pixel in [0, 1, 977] {
         for skip in [0, 1, 7] {
-            for k in 1..=10 {
-                let n = 1u64 << k;
-                for start in [0, n, 5 * n] {
-                    let pts = slot_points(3, pixel, skip, start..start + n);
-                    assert!(
-                        is_0k2_net(&pts, k),
-                        "pixel {pixel} slot {skip}: passes {start}..{} are not a (0,{k},2)-net",
-                        start + n
-                    );
+            for group in [0, 3] {
+                for k in 1..=10 {
+                    let n = 1u64 << k;
+                    for start in [0, n, 5 * n] {
+                        let pts: Vec<Vec2> = (start..start + n)
+                            .flat_map(|q| {
+                                let pass = group_pass(group, q);
+                                slot_points(3, pixel, skip, pass..pass + 1)
+                            })
+                            .collect();
+                        assert!(
+                            is_0k2_net(&pts, k),
+                            "pixel {pixel} slot {skip} group {group}: its passes {start}..{} are not a (0,{k},2)-net",
+                            start + n
+                        );
+                    }
                 }
             }
         }
     }
+}
+
+#[test]
+fn the_error_groups_are_scrambled_independently() {
+    // The same point index in two groups: different scrambles, so different points.
+    let a = slot_points(3, 5, 0, group_pass(0, 7)..group_pass(0, 7) + 1);
+    let b = slot_points(3, 5, 0, group_pass(1, 7)..group_pass(1, 7) + 1);
+    assert_ne!(a, b);
 }
 
 #[test]
@@ -208,12 +229,13 @@ fn a_broken_scramble_fails_the_stratification_test() {
 
 #[test]
 fn one_dimensional_draws_are_stratified() {
-    // The first 2^k passes of a 1-D slot put one point in each interval of length 2^-k.
+    // The first 2^k passes of a group put one point of a 1-D slot in each interval of
+    // length 2^-k.
     for skip in [0, 3] {
         for k in [4, 8] {
             let mut seen = vec![false; 1 << k];
-            for pass in 0..1u64 << k {
-                let mut s = SobolSampler::new(2, 11, pass);
+            for q in 0..1u64 << k {
+                let mut s = SobolSampler::new(2, 11, group_pass(2, q));
                 (0..skip).for_each(|_| {
                     s.next_1d();
                 });
@@ -236,14 +258,14 @@ fn fast_draws_equal_the_definition() {
         let mut t = SobolSampler::new(5, 123, pass);
         for _ in 0..4 {
             let (s_index, s_x, s_y) = t.next_seeds();
-            let i = shuffle(pass as u32, s_index);
+            let i = shuffle((pass / ERROR_GROUPS as u64) as u32, s_index);
             let want = Vec2::new(
                 unit_f32(owen(i.reverse_bits(), s_x)),
                 unit_f32(owen(sobol_dim1(i), s_y)),
             );
             assert_eq!(s.next_2d(), want, "pass {pass}");
             let (s_index, s_x, _) = t.next_seeds();
-            let i = shuffle(pass as u32, s_index);
+            let i = shuffle((pass / ERROR_GROUPS as u64) as u32, s_index);
             assert_eq!(s.next_1d(), unit_f32(owen(i.reverse_bits(), s_x)));
         }
     }

@@ -1,0 +1,51 @@
+//! What renders and merges write from a film: the image with its layers, and the error
+//! estimate the summary line prints and `--target-error` stops on.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use crate::film::{self, ERROR_GROUPS, ErrorEstimate, Film, LayerSet};
+
+/// Writes the film's image and the `layers` it can give to every output; returns every
+/// file written (each output, then its layer files).
+pub(super) fn write_outputs(
+    film: &Film,
+    layers: LayerSet,
+    outputs: &[PathBuf],
+    meta: &BTreeMap<String, String>,
+) -> Result<Vec<PathBuf>> {
+    if outputs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let img = film.mean();
+    let layer_images = film.layer_images(layers);
+    let mut written = Vec::new();
+    for o in outputs {
+        written.extend(film::write_layered(&img, &layer_images, o, meta)?);
+    }
+    Ok(written)
+}
+
+/// True when the film's error estimate is at most `goal`; looked at once every error group
+/// holds as many passes as the others (so the estimate has its 3 degrees of freedom) and
+/// at least two passes each.
+pub(super) fn target_reached(film: &Film, goal: f64) -> bool {
+    let n = film.passes() as usize;
+    n >= 2 * ERROR_GROUPS
+        && n.is_multiple_of(ERROR_GROUPS)
+        && film.error_estimate().is_some_and(|e| e.relative <= goal)
+}
+
+/// The summary line's words for the error estimate.
+pub(super) fn error_summary(e: Option<ErrorEstimate>) -> String {
+    match e {
+        Some(e) => format!(
+            "relative error {:.3} % ({} pixels)",
+            100.0 * e.relative,
+            e.pixels
+        ),
+        None => "relative error unknown (fewer than 2 passes)".into(),
+    }
+}

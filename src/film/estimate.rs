@@ -1,0 +1,180 @@
+//! The film's error estimate: per pixel, the variance of its mean, from the spread of the
+//! independent means of its [`ERROR_GROUPS`] pass groups.
+//!
+//! Pass `p` belongs to group `p mod 4`. With the independent sampler passes are
+//! independent anyway; the Sobol sampler gives each group its own scramble seed and runs
+//! its points through the group's passes in order (group `g`'s `k`-th pass takes point
+//! `k`), so the groups' means are independent randomised-QMC estimates of the pixel while
+//! each group keeps its stratification. The spread of K independent means estimates the
+//! variance of their average whatever the sampler does inside a group; the second moment
+//! over passes would not (Sobol passes are not independent, and it overstates the error).
+//!
+//! For group means `m_g` over `n_g` samples (`N = Σ n_g`, `m = Σ n_g m_g / N`, `K'` groups
+//! holding samples), the variance of the pixel's mean is estimated by
+//! `K'/(K'−1) · Σ (n_g/N)² (m_g − m)²`, which for equal groups is the usual
+//! `s²/K'` with `K' − 1` degrees of freedom (3 once four passes are in). Group sizes differ
+//! by at most one pass in a render of consecutive passes.
+
+use super::{ERROR_GROUPS, Film, Image, QUANTUM};
+
+/// Pixels whose mean luminance is below this fraction of the image's mean luminance are
+/// left out of the relative error (their relative error is unbounded as the mean → 0).
+pub const RELATIVE_ERROR_FLOOR: f64 = 0.01;
+
+/// Rec. 709 luminance weights.
+const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
+
+/// The image's error estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorEstimate {
+    /// The mean relative standard error: the root mean square, over the pixels counted, of
+    /// each pixel's estimated standard error of its mean luminance divided by that mean.
+    pub relative: f64,
+    /// Pixels counted: those whose mean luminance is at least [`RELATIVE_ERROR_FLOOR`] of
+    /// the image's.
+    pub pixels: u64,
+    /// The luminance floor that was applied.
+    pub floor: f64,
+}
+
+/// `K'/(K'−1) · Σ (n_g/N)² (m_g − m)²` of group sums `s` and counts `n`, or `None` with
+/// fewer than two groups holding samples.
+fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f64> {
+    let groups = n.iter().filter(|&&n| n > 0).count();
+    if groups < 2 {
+        return None;
+    }
+    let total: u64 = n.iter().sum();
+    let total = total as f64;
+    let mean = s.iter().sum::<f64>() / total;
+    let spread: f64 = s
+        .iter()
+        .zip(n)
+        .filter(|(_, n)| *n > 0)
+        .map(|(&s, n)| {
+            let w = n as f64 / total;
+            let d = s / n as f64 - mean;
+            w * w * d * d
+        })
+        .sum();
+    let k = groups as f64;
+    Some(k / (k - 1.0) * spread)
+}
+
+impl Film {
+    /// Per pixel (top row first), the estimated variance of the mean of each channel and of
+    /// the luminance: `None` where fewer than two error groups hold samples.
+    fn pixel_variances(&self) -> Vec<Option<([f64; 3], f64)>> {
+        self.top_row_first(|i, n| {
+            let g = &self.pixels[i].groups;
+            let channel = |c: usize| -> [f64; ERROR_GROUPS] {
+                std::array::from_fn(|k| g[k][c] as f64 * QUANTUM)
+            };
+            let (r, gr, b) = (channel(0), channel(1), channel(2));
+            let lum: [f64; ERROR_GROUPS] = std::array::from_fn(|k| {
+                LUMINANCE[0] * r[k] + LUMINANCE[1] * gr[k] + LUMINANCE[2] * b[k]
+            });
+            Some((
+                [
+                    variance_of_mean(r, n)?,
+                    variance_of_mean(gr, n)?,
+                    variance_of_mean(b, n)?,
+                ],
+                variance_of_mean(lum, n)?,
+            ))
+        })
+    }
+
+    /// The `variance` layer: per pixel and channel, the estimated variance of the pixel's
+    /// mean (top row first); NaN where it cannot be estimated yet (fewer than two passes).
+    pub fn variance_image(&self) -> Image {
+        let data = self
+            .pixel_variances()
+            .into_iter()
+            .map(|v| v.map_or([f32::NAN; 3], |(rgb, _)| rgb.map(|c| c as f32)))
+            .collect();
+        self.image(data)
+    }
+
+    /// Per pixel (top row first), the estimated variance of the pixel's mean luminance;
+    /// NaN where it cannot be estimated yet (fewer than two passes).
+    pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
+        self.pixel_variances()
+            .into_iter()
+            .map(|v| v.map_or(f64::NAN, |(_, y)| y))
+            .collect()
+    }
+
+    /// The image's mean relative standard error (see [`ErrorEstimate`]); `None` before two
+    /// error groups hold samples or when no pixel is above the floor.
+    pub fn error_estimate(&self) -> Option<ErrorEstimate> {
+        let mean = self.mean();
+        let lum = |p: &[f32; 3]| (0..3).map(|c| LUMINANCE[c] * f64::from(p[c])).sum::<f64>();
+        let known: Vec<(f64, f64)> = self
+            .luminance_variance_of_mean()
+            .into_iter()
+            .zip(&mean.data)
+            .filter(|(v, _)| !v.is_nan())
+            .map(|(v, p)| (v, lum(p)))
+            .collect();
+        if known.is_empty() {
+            return None;
+        }
+        let image_mean = known.iter().map(|&(_, m)| m).sum::<f64>() / known.len() as f64;
+        let floor = RELATIVE_ERROR_FLOOR * image_mean;
+        let (mut sum, mut pixels) = (0.0, 0u64);
+        for &(v, m) in &known {
+            if m > 0.0 && m >= floor {
+                sum += v / (m * m);
+                pixels += 1;
+            }
+        }
+        (pixels > 0).then(|| ErrorEstimate {
+            relative: (sum / pixels as f64).sqrt(),
+            pixels,
+            floor,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Vec3;
+
+    #[test]
+    fn equal_groups_give_the_sample_variance_over_k() {
+        // Group means 1, 2, 3, 6 (one pass each): s² = 14/3, variance of the mean s²/4.
+        let v = variance_of_mean([1.0, 2.0, 3.0, 6.0], [1; 4]).unwrap();
+        assert!((v - 14.0 / 12.0).abs() < 1e-12, "{v}");
+        // Two passes per group, sums doubled: the same means, the same estimate.
+        let v2 = variance_of_mean([2.0, 4.0, 6.0, 12.0], [2; 4]).unwrap();
+        assert!((v2 - v).abs() < 1e-12, "{v2}");
+        assert_eq!(variance_of_mean([5.0, 0.0, 0.0, 0.0], [1, 0, 0, 0]), None);
+    }
+
+    #[test]
+    fn the_film_groups_passes_by_index() {
+        // Pass p holds the value p: groups 0..3 hold passes {0,4}, {1,5}, {2,6}, {3,7},
+        // means 2, 3, 4, 5; variance of the mean = (1/4)·s² = (1/4)·(5/3).
+        let mut film = Film::new(1, 1);
+        for p in 0..8 {
+            film.add_pass(p, &[Vec3::splat(p as f32)], None);
+        }
+        let v = film.variance_image().data[0];
+        for c in v {
+            assert!((f64::from(c) - 5.0 / 12.0).abs() < 1e-6, "{c}");
+        }
+        let e = film.error_estimate().unwrap();
+        // Mean luminance 3.5, standard error sqrt(5/12).
+        assert!(
+            (e.relative - (5.0f64 / 12.0).sqrt() / 3.5).abs() < 1e-9,
+            "{e:?}"
+        );
+        assert_eq!(e.pixels, 1);
+        let mut one = Film::new(1, 1);
+        one.add_pass(0, &[Vec3::ONE], None);
+        assert!(one.variance_image().data[0][0].is_nan());
+        assert_eq!(one.error_estimate(), None);
+    }
+}
