@@ -3,56 +3,12 @@
 //! the image one process makes, byte for byte. Bad state files and bad merges get one line
 //! and write nothing.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn pathlight() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pathlight"))
-}
-
-fn run(args: &[&str], cwd: &Path) -> Output {
-    pathlight()
-        .args(args)
-        .current_dir(cwd)
-        .stdin(Stdio::null())
-        .output()
-        .expect("pathlight runs")
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = run(args, cwd);
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(out.status.success(), "pathlight {args:?} failed: {err}");
-    err
-}
-
-/// Fails with one line naming `needle`, and writes no file whose name starts with `out`.
-fn fails(args: &[&str], cwd: &Path, needle: &str) {
-    let before = files(cwd);
-    let out = run(args, cwd);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "pathlight {args:?} succeeded");
-    assert!(
-        err.contains(needle),
-        "pathlight {args:?}: {err:?} lacks {needle:?}"
-    );
-    assert_eq!(err.trim().lines().count(), 1, "not one line: {err:?}");
-    assert_eq!(files(cwd), before, "pathlight {args:?} wrote files");
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
-
-fn bytes(p: PathBuf) -> Vec<u8> {
-    std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
+mod common;
+use common::{bytes, fails, ok, pathlight, run};
 
 const SMALL: [&str; 6] = ["--width", "40", "--height", "30", "--spp", "64"];
 

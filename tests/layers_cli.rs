@@ -1,0 +1,245 @@
+//! `--aov` and `--target-error` from the command line: layer channels and files, layers
+//! carried exactly through shards, merges and resumes, and the error-driven stop.
+
+mod common;
+use common::{bytes, fails, ok};
+
+use std::path::Path;
+
+const SMALL: [&str; 4] = ["--width", "40", "--height", "30"];
+
+fn render(dir: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["render"];
+    args.extend(SMALL);
+    args.extend(extra);
+    ok(&args, dir)
+}
+
+/// The channel names of an EXR file.
+fn channels(path: &Path) -> Vec<String> {
+    let meta = exr::meta::MetaData::read_from_file(path, false).unwrap();
+    meta.headers[0]
+        .channels
+        .list
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect()
+}
+
+#[test]
+fn layers_are_exr_channels_and_survive_shards_merges_and_resumes() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let aov = ["--aov", "albedo,normal,depth,variance"];
+    render(
+        dir,
+        &[&aov[..], &["-q", "--spp", "16", "-o", "one.exr"]].concat(),
+    );
+    let names = channels(&dir.join("one.exr"));
+    let want = [
+        "B",
+        "G",
+        "R",
+        "albedo.B",
+        "albedo.G",
+        "albedo.R",
+        "depth.Z",
+        "normal.X",
+        "normal.Y",
+        "normal.Z",
+        "variance.B",
+        "variance.G",
+        "variance.R",
+    ];
+    assert_eq!(names, want);
+    let one = bytes(dir.join("one.exr"));
+    // Two shards, merged: the same bytes, layers included.
+    for i in 0..2 {
+        let shard = format!("{i}/2");
+        let state = format!("s{i}.plstate");
+        render(
+            dir,
+            &[
+                &aov[..],
+                &["-q", "--spp", "16", "--shard", &shard, "--state", &state],
+            ]
+            .concat(),
+        );
+    }
+    ok(
+        &[
+            "merge",
+            "-q",
+            "s0.plstate",
+            "s1.plstate",
+            "-o",
+            "merged.exr",
+        ],
+        dir,
+    );
+    assert!(bytes(dir.join("merged.exr")) == one, "merged shards differ");
+    // Half the passes, resumed to all of them: the layers come from the state.
+    render(
+        dir,
+        &[
+            &aov[..],
+            &["-q", "--spp", "8", "--state", "r.plstate", "-o", "r.exr"],
+        ]
+        .concat(),
+    );
+    ok(
+        &["render", "-q", "--resume", "r.plstate", "--spp", "16"],
+        dir,
+    );
+    assert!(bytes(dir.join("r.exr")) == one, "resumed render differs");
+    // A resume that asks for other layers is refused.
+    fails(
+        &[
+            "render",
+            "--resume",
+            "r.plstate",
+            "--spp",
+            "20",
+            "--aov",
+            "albedo",
+        ],
+        dir,
+        "--aov albedo differs from the resumed state's albedo,normal,depth,variance",
+    );
+    // A shard without the surface layers does not merge with one that has them.
+    render(
+        dir,
+        &[
+            "-q",
+            "--spp",
+            "16",
+            "--shard",
+            "1/2",
+            "--state",
+            "plain.plstate",
+        ],
+    );
+    fails(
+        &["merge", "s0.plstate", "plain.plstate", "-o", "bad.exr"],
+        dir,
+        "plain.plstate: layers is none, but s0.plstate has albedo,normal,depth,variance",
+    );
+}
+
+#[test]
+fn png_and_hdr_outputs_get_a_file_per_layer() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let err = render(
+        dir,
+        &[
+            "--spp",
+            "4",
+            "--aov",
+            "normal,depth,variance",
+            "-o",
+            "a.png",
+            "-o",
+            "b.hdr",
+        ],
+    );
+    for f in [
+        "a.png",
+        "a.normal.png",
+        "a.depth.png",
+        "a.variance.png",
+        "b.hdr",
+        "b.normal.hdr",
+        "b.depth.hdr",
+        "b.variance.hdr",
+    ] {
+        let img = pathlight::film::read_image(&dir.join(f)).unwrap();
+        assert_eq!((img.width, img.height), (40, 30), "{f}");
+        assert!(err.contains(f), "the summary names {f}: {err}");
+    }
+    assert!(
+        !dir.join("a.albedo.png").exists(),
+        "albedo was not asked for"
+    );
+    // Normals are stored as (n + 1) / 2: the room's surfaces face every way, so the layer
+    // is neither black nor clamped.
+    let n = pathlight::film::read_image(&dir.join("b.normal.hdr")).unwrap();
+    let mean = n.data.iter().map(|p| p[0] + p[1] + p[2]).sum::<f32>() / (3 * n.data.len()) as f32;
+    assert!((0.3..0.7).contains(&mean), "normal layer mean {mean}");
+}
+
+#[test]
+fn target_error_stops_the_render_when_the_estimate_is_reached() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let err = render(
+        dir,
+        &["--target-error", "0.2", "--stats", "s.json", "-o", "a.exr"],
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("s.json")).unwrap()).unwrap();
+    let passes = v["passes"]["in_film"].as_u64().unwrap();
+    let rel = v["error_estimate"]["relative_standard_error"]
+        .as_f64()
+        .unwrap();
+    assert!(rel <= 0.2, "stopped at {rel}: {err}");
+    assert!(passes >= 8 && passes % 4 == 0, "{passes} passes");
+    // A tighter target needs more passes; --spp caps it.
+    let err = render(
+        dir,
+        &["--target-error", "0.05", "--stats", "t.json", "-o", "b.exr"],
+    );
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("t.json")).unwrap()).unwrap();
+    let more = t["passes"]["in_film"].as_u64().unwrap();
+    assert!(more > passes, "{more} vs {passes} passes: {err}");
+    assert!(
+        t["error_estimate"]["relative_standard_error"]
+            .as_f64()
+            .unwrap()
+            <= 0.05
+    );
+    render(
+        dir,
+        &[
+            "--target-error",
+            "0.0001",
+            "--spp",
+            "12",
+            "--stats",
+            "u.json",
+            "-o",
+            "c.exr",
+        ],
+    );
+    let u: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("u.json")).unwrap()).unwrap();
+    assert_eq!(u["passes"]["in_film"], 12);
+    for (args, needle) in [
+        (
+            &["--target-error", "0", "-o", "x.exr"][..],
+            "--target-error must be a positive",
+        ),
+        (
+            &["--target-error", "nan", "-o", "x.exr"],
+            "--target-error must be a positive",
+        ),
+        (
+            &[
+                "--target-error",
+                "0.1",
+                "--shard",
+                "0/2",
+                "--state",
+                "x.plstate",
+            ],
+            "cannot be used with",
+        ),
+        (
+            &["--aov", "albedo,glow", "-o", "x.exr"],
+            "unknown layer 'glow'",
+        ),
+    ] {
+        fails(&[&["render"][..], args].concat(), dir, needle);
+    }
+}
