@@ -183,7 +183,7 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         .as_f64()
         .unwrap();
     assert!(rel <= 0.2, "stopped at {rel}: {err}");
-    assert!(passes >= 8 && passes % 4 == 0, "{passes} passes");
+    assert!(passes >= 8 && passes.is_multiple_of(4), "{passes} passes");
     // A tighter target needs more passes; --spp caps it.
     let err = render(
         dir,
