@@ -542,9 +542,8 @@ fn pinned_instruction_sets_repeat_and_agree_within_noise() {
     };
     let (a, c) = (film("a"), film("c"));
     // Every 8×8 block's mean luminance within 4σ, σ² = the sum of the two blocks'
-    // variances of the mean (from the per-pixel second moments; with the default Sobol
-    // sampler passes are not independent and this σ overstates the error, so the check
-    // is conservative; it still fails on a difference of a few percent in a block).
+    // variances of the mean (the film's estimate from its 4 error groups, per pixel; it
+    // fails on a difference of a few percent in a block).
     let lum = |p: &[f32; 3]| {
         0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2])
     };

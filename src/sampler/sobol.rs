@@ -2,8 +2,9 @@
 //! Hash-based Owen Scrambling").
 //!
 //! Every dimension slot of a pixel sample (one [`Sampler::next_1d`] or
-//! [`Sampler::next_2d`] call) takes point number `pass` of its own randomised copy of
-//! the first two Sobol dimensions:
+//! [`Sampler::next_2d`] call) takes a point of its own randomised copy of the first two
+//! Sobol dimensions — point `pass div 4` of the copy of error group `pass mod 4` (see
+//! [`SobolSampler::new`]):
 //!
 //! 1. the index is shuffled by a nested uniform scramble of its bits (each bit flipped
 //!    by a hash of the bits above it), so any aligned block of 2^k passes maps to an
