@@ -16,6 +16,8 @@ pub mod bench;
 pub mod camera;
 pub mod cli;
 pub mod converge;
+#[cfg(feature = "denoise")]
+pub mod denoise;
 pub mod film;
 /// Entry points for the fuzz targets and their regression test (not a stable API).
 #[doc(hidden)]
