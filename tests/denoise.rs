@@ -244,8 +244,9 @@ fn malformed_inputs_are_errors() {
     denoise(&color, Some(&albedo), Some(&normal)).expect("albedo and normal");
 }
 
-/// Wall-clock time of one `denoise` call with both guides (device creation included),
-/// best of 3, at the two sizes the README quotes (16x16 shows the fixed cost).
+/// Wall-clock and process CPU time of one `denoise` call with both guides (device
+/// creation included), best of 3, at the two sizes the README quotes (16x16 shows the
+/// fixed cost). CPU time over the thread count is the wall time of an idle machine.
 #[test]
 #[ignore = "timing report, not a check"]
 fn denoise_time() {
@@ -253,16 +254,16 @@ fn denoise_time() {
         let input = noisy(&clean(width, height), 1);
         let albedo = filled(width, height, [0.8; 3]);
         let normal = filled(width, height, [0.0, 0.0, 1.0]);
-        let mut times = Vec::new();
+        let (mut wall, mut cpu) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
-            let start = std::time::Instant::now();
+            let (start, start_cpu) = (std::time::Instant::now(), cpu_time::ProcessTime::now());
             let output = denoise(&input, Some(&albedo), Some(&normal)).expect("denoise");
-            times.push(start.elapsed().as_secs_f64());
+            wall = wall.min(start.elapsed().as_secs_f64());
+            cpu = cpu.min(start_cpu.elapsed().as_secs_f64());
             assert!(finite(&output));
         }
-        let best = times.iter().copied().fold(f64::INFINITY, f64::min);
         eprintln!(
-            "denoise {width}x{height} (albedo + normal): best {best:.3} s of {times:.3?}, {} threads",
+            "denoise {width}x{height} (albedo + normal): best wall {wall:.3} s, best CPU {cpu:.3} s, {} threads",
             std::thread::available_parallelism().map_or(0, |n| n.get())
         );
     }
