@@ -90,6 +90,15 @@ fn bad_flags_are_refused() {
         let out = run(args, d.path());
         assert_one_line_error(&out, needle);
     }
+    // Without the `denoise` feature, asking for it says how to build it.
+    if !cfg!(feature = "denoise") {
+        for args in [
+            &["render", "--denoise"][..],
+            &["denoise-compare", "--reference", "r.exr"],
+        ] {
+            assert_one_line_error(&run(args, d.path()), "--features denoise");
+        }
+    }
     // Nothing was written by any of the refused runs.
     assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 0);
 }

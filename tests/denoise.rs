@@ -268,3 +268,93 @@ fn denoise_time() {
         );
     }
 }
+
+/// The number after `label` in `text` (`"denoised 0.01828"` → 0.01828).
+fn number_after(text: &str, label: &str) -> f64 {
+    let at = text
+        .find(label)
+        .unwrap_or_else(|| panic!("{label:?} not in {text}"))
+        + label.len();
+    text[at..]
+        .trim_start()
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn denoising_16_passes_of_the_bundled_scene_halves_the_error() {
+    // 100×75, 16 passes, against the committed 4096-pass reference: measured RMSE 0.0391 →
+    // 0.0183 (2.14×; seeds 0–2 give 2.14–2.16). Bypassing the denoiser gives 1×.
+    let d = tempfile::tempdir().unwrap();
+    let reference = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/references/bundled-100x75-4096.exr"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pathlight"))
+        .args([
+            "denoise-compare",
+            "--spp",
+            "16",
+            "--reference",
+            reference,
+            "-o",
+            "strip.png",
+        ])
+        .current_dir(d.path())
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (noisy, clean) = (
+        number_after(&text, "RMSE noisy"),
+        number_after(&text, "denoised"),
+    );
+    assert!(
+        noisy / clean >= 2.0,
+        "noisy {noisy} vs denoised {clean}: {text}"
+    );
+    let strip = pathlight::film::read_image(&d.path().join("strip.png")).unwrap();
+    assert_eq!((strip.width, strip.height), (3 * 100 + 2 * 4, 75));
+}
+
+#[test]
+fn render_denoise_writes_the_denoised_image_beside_each_output() {
+    let d = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_pathlight"))
+        .args([
+            "render",
+            "--width",
+            "40",
+            "--height",
+            "30",
+            "--spp",
+            "4",
+            "--denoise",
+        ])
+        .args(["-o", "a.exr", "-o", "b.png", "--stats", "s.json"])
+        .current_dir(d.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    for f in ["a.exr", "a.denoised.exr", "b.png", "b.denoised.png"] {
+        assert!(d.path().join(f).is_file(), "{f}: {err}");
+    }
+    // No layer was asked for: the EXR holds the image alone.
+    assert!(!d.path().join("b.albedo.png").exists());
+    let noisy = pathlight::film::read_image(&d.path().join("a.exr")).unwrap();
+    let clean = pathlight::film::read_image(&d.path().join("a.denoised.exr")).unwrap();
+    assert_ne!(noisy, clean);
+    let stats = std::fs::read_to_string(d.path().join("s.json")).unwrap();
+    assert!(
+        stats.contains("a.denoised.exr") && stats.contains("\"denoise\": "),
+        "{stats}"
+    );
+}

@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 
 mod args;
+mod denoise_compare;
 mod merge;
 mod outputs;
 mod plan;
@@ -10,6 +11,7 @@ mod render;
 mod resolve;
 mod stats;
 
+pub use denoise_compare::DenoiseCompareArgs;
 pub use merge::MergeArgs;
 pub use plan::ShardSpec;
 pub use render::{RenderArgs, checkpoint_path};
@@ -36,7 +38,8 @@ Examples:
   pathlight diff a.exr b.exr                  compare two images (EXR, HDR or PNG)
   pathlight scale-series target/scale         write the 5k…4M-triangle benchmark scenes
   pathlight bench                             backend, render and scaling tables (markdown)
-  pathlight converge --max-spp 1024           RMSE and efficiency per configuration, with a plot";
+  pathlight converge --max-spp 1024           RMSE and efficiency per configuration, with a plot
+  pathlight denoise-compare --reference ref.exr -o strip.png   noisy vs denoised vs reference";
 
 /// pathlight: a physically based path tracer (implicit, explicit and MIS path tracing
 /// on Embree or obvhs).
@@ -89,6 +92,10 @@ pub enum Command {
     /// Compare configurations (strategy × sampler × roulette): RMSE against a reference
     /// per spp, efficiency, a plot.
     Converge(crate::converge::ConvergeArgs),
+    /// Render a few passes, denoise them with Open Image Denoise, and compare both with a
+    /// converged reference: RMSE of each, and a strip noisy | denoised | reference (needs
+    /// a build with the `denoise` feature).
+    DenoiseCompare(DenoiseCompareArgs),
 }
 
 /// Runs the parsed command line.
@@ -135,6 +142,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Bench(args) => crate::bench::run(&args),
         Command::Converge(args) => crate::converge::run(&args),
+        Command::DenoiseCompare(args) => denoise_compare::run(&args),
     }
 }
 

@@ -12,7 +12,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::args::{file_size, image_side, positive};
-use super::outputs::{error_summary, target_reached, write_outputs};
+use super::outputs::{DENOISE_HELP, error_summary, target_reached, write_denoised, write_outputs};
 use super::plan::{ShardSpec, parse_pass_range, parse_shard};
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
 use super::stats::{ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
@@ -50,6 +50,11 @@ pub struct RenderArgs {
     /// EXR outputs hold them as channels; PNG and HDR outputs get NAME.LAYER.EXT files.
     #[arg(long = "aov", value_name = "LIST", value_parser = parse_from_str::<LayerSet>)]
     pub layers: Option<LayerSet>,
+    /// Also write each output denoised by Intel Open Image Denoise (guided by the albedo
+    /// and normal of the first visible surface) as NAME.denoised.EXT; the noisy image
+    /// stays the unbiased result. Needs a build with the `denoise` feature.
+    #[arg(long)]
+    pub denoise: bool,
     /// Also write the image (and the state) after these pass counts, as NAME-N.EXT beside
     /// each output.
     #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
@@ -144,6 +149,7 @@ impl Default for RenderArgs {
             time: None,
             target_error: None,
             layers: None,
+            denoise: false,
             checkpoints: Vec::new(),
             integrator: None,
             sampler: None,
@@ -188,6 +194,9 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         && !(e.is_finite() && e > 0.0)
     {
         bail!("--target-error must be a positive relative error (e.g. 0.01 for 1 %), got {e}");
+    }
+    if args.denoise && !cfg!(feature = "denoise") {
+        bail!("--denoise: {DENOISE_HELP}");
     }
     let resumed = match &args.resume {
         Some(p) => Some(StateReader::open(p)?),
@@ -258,8 +267,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         resumed,
         scene.width as usize,
         scene.height as usize,
-        layers.needs_surface(),
+        layers.needs_surface() || args.denoise,
     )?;
+    if args.denoise && !film.has_surface_layers() {
+        bail!(
+            "--denoise needs the albedo and normal layers, and the resumed state was rendered without them"
+        );
+    }
 
     let partial = args.passes.is_some() || args.shard.is_some();
     let outputs: Vec<PathBuf> = if !args.outputs.is_empty() {
@@ -412,7 +426,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         return Err(e);
     }
     let meta = image_metadata(&header, out.film.passes());
-    let written = write_outputs(&out.film, layers, &outputs, &meta)?;
+    let mut written = write_outputs(&out.film, layers, &outputs, &meta)?;
+    let t_denoise = Instant::now();
+    if args.denoise {
+        written.extend(write_denoised(&out.film, &outputs, &meta)?);
+    }
+    let denoise_time = t_denoise.elapsed();
     save(&out.film, &mut header)?;
     let error = out.film.error_estimate();
     let passes = out.film.passes();
@@ -446,6 +465,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             seconds: Seconds {
                 build: build_time.as_secs_f64(),
                 render: secs,
+                denoise: args.denoise.then_some(denoise_time.as_secs_f64()),
             },
             rays: RayStats {
                 primary: rays.primary,
@@ -501,6 +521,12 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             } else {
                 names.join(", ")
             }
+        );
+    }
+    if args.denoise && !args.quiet {
+        eprintln!(
+            "denoised by Open Image Denoise in {:.2} s",
+            denoise_time.as_secs_f64()
         );
     }
     report_dropped(&out.film, args.strict)

@@ -11,7 +11,7 @@
 //! | `settings` | the image-changing settings as in a state header, plus `backend`, `seed`, `threads` |
 //! | `passes` | `first` rendered, `rendered` by this run, `in_film` (with a resumed state's), `total` of the render |
 //! | `pass_seconds` | wall time of each pass this run rendered, in order |
-//! | `seconds` | `build` (the ray-query structure), `render` (all passes) |
+//! | `seconds` | `build` (the ray-query structure), `render` (all passes), `denoise` (`null` without `--denoise`; version 2) |
 //! | `rays` | `primary`, `bounce`, `shadow`, `total` |
 //! | `mrays_per_second` | rays / render seconds / 10^6 |
 //! | `dropped_samples`, `paths_below_surface` | as in the summary line |
@@ -75,6 +75,7 @@ pub struct PassStats {
 pub struct Seconds {
     pub build: f64,
     pub render: f64,
+    pub denoise: Option<f64>,
 }
 
 /// Rays traced, by kind.

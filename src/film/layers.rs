@@ -170,11 +170,12 @@ impl Film {
     }
 }
 
-/// `NAME.LAYER.EXT` for an output `NAME.EXT`.
-pub fn layer_path(path: &Path, layer: Layer) -> PathBuf {
+/// `NAME.TAG.EXT` for an output `NAME.EXT`: where a layer (`TAG` its name) or the
+/// denoised image (`denoised`) goes beside it.
+pub fn tagged_path(path: &Path, tag: &str) -> PathBuf {
     let stem = path.file_stem().unwrap_or_default().to_string_lossy();
     let ext = path.extension().unwrap_or_default().to_string_lossy();
-    path.with_file_name(format!("{stem}.{}.{ext}", layer.name()))
+    path.with_file_name(format!("{stem}.{tag}.{ext}"))
 }
 
 /// Writes `img` and its `layers` to `path` (see the module doc for where each layer goes),
@@ -193,7 +194,7 @@ pub fn write_layered(
     let mut written = vec![path.to_path_buf()];
     super::write_image_with(img, path, meta)?;
     for l in layers {
-        let file = layer_path(path, l.layer);
+        let file = tagged_path(path, l.layer.name());
         super::write_image_with(&for_display(l, format), &file, meta)?;
         written.push(file);
     }
@@ -252,7 +253,7 @@ mod tests {
     #[test]
     fn png_layers_go_beside_the_image() {
         assert_eq!(
-            layer_path(Path::new("out/room.png"), Layer::Normal),
+            tagged_path(Path::new("out/room.png"), Layer::Normal.name()),
             Path::new("out/room.normal.png")
         );
     }

@@ -39,7 +39,7 @@ pub use io::{
     check_output_path, check_writable, linear_to_srgb, read_image, srgb_to_linear,
     write_file_atomically, write_image, write_image_with,
 };
-pub use layers::{Layer, LayerImage, LayerSet, layer_path, write_layered};
+pub use layers::{Layer, LayerImage, LayerSet, tagged_path, write_layered};
 pub use passes::PassSet;
 pub use state::{
     STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, check_state_path, write_state,
