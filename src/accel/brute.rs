@@ -19,6 +19,21 @@ impl Accel for BruteAccel {
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.closest_except(ray, None)
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        self.intersect(ray).is_some()
+    }
+
+    fn occluded_except(&self, ray: &Ray, except: u32) -> bool {
+        self.closest_except(ray, Some(except)).is_some()
+    }
+}
+
+impl BruteAccel {
+    /// The closest hit on any shape but `except`.
+    fn closest_except(&self, ray: &Ray, except: Option<u32>) -> Option<Hit> {
         if !ray.is_valid() {
             return None;
         }
@@ -26,6 +41,9 @@ impl Accel for BruteAccel {
         let mut best = None;
         for (g, shape) in self.shapes.iter().enumerate() {
             let g = g as u32;
+            if Some(g) == except {
+                continue;
+            }
             match shape {
                 Shape::Sphere(s) => {
                     if let Some(t) = shapes::intersect_sphere(&r, s) {
@@ -69,9 +87,5 @@ impl Accel for BruteAccel {
             }
         }
         best
-    }
-
-    fn occluded(&self, ray: &Ray) -> bool {
-        self.intersect(ray).is_some()
     }
 }

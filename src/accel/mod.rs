@@ -55,6 +55,13 @@ pub trait Accel: Send + Sync {
 
     /// True when anything is hit with `t` in `[ray.tmin, ray.tmax)`.
     fn occluded(&self, ray: &Ray) -> bool;
+
+    /// A shadow ray's occlusion query: true when anything but shape `except` is hit with
+    /// `t` in `[ray.tmin, ray.tmax)`. Hits on `except` may or may not count (a backend
+    /// skips the shape where that is cheap): callers pass the light the ray runs to, a
+    /// convex shape that cannot block a segment ending short of a point of it that faces
+    /// the origin, so either answer is the same up to rounding.
+    fn occluded_except(&self, ray: &Ray, except: u32) -> bool;
 }
 
 /// The backends selectable at run time (`--backend`).

@@ -134,6 +134,22 @@ pub fn time_occluded(accel: &dyn Accel, rays: &[Ray]) -> Duration {
     t0.elapsed()
 }
 
+/// Traces every ray as an occlusion query, skipping the shape recorded with it (as the
+/// render did, [`Accel::occluded_except`]), on the calling thread; returns the wall time.
+pub fn time_occluded_except(accel: &dyn Accel, rays: &[Ray], except: &[Option<u32>]) -> Duration {
+    let t0 = Instant::now();
+    let mut blocked = 0usize;
+    for (r, e) in rays.iter().zip(except) {
+        let r = black_box(r);
+        blocked += match e {
+            Some(g) => accel.occluded_except(r, *g),
+            None => accel.occluded(r),
+        } as usize;
+    }
+    black_box(blocked);
+    t0.elapsed()
+}
+
 /// The fastest replay of a recorded mix on one backend.
 #[derive(Clone, Copy, Debug)]
 pub struct Replay {
@@ -204,7 +220,8 @@ pub fn replay(accels: &[&dyn Accel], rays: &RecordedRays, reps: u32) -> Vec<Repl
         for (accel, r) in accels.iter().zip(out.iter_mut()) {
             let (_, t) = timed(|| time_closest(*accel, &rays.closest));
             r.closest = r.closest.min(t);
-            let (_, t) = timed(|| time_occluded(*accel, &rays.occlusion));
+            let (_, t) =
+                timed(|| time_occluded_except(*accel, &rays.occlusion, &rays.occlusion_except));
             r.occlusion = r.occlusion.min(t);
         }
     }

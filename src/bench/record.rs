@@ -19,6 +19,9 @@ pub struct RecordedRays {
     pub closest: Vec<Ray>,
     /// Occlusion queries (shadow rays).
     pub occlusion: Vec<Ray>,
+    /// For each occlusion query, the shape it was allowed to skip
+    /// ([`Accel::occluded_except`]), if any.
+    pub occlusion_except: Vec<Option<u32>>,
     /// What the render itself counted, for a consistency check.
     pub counts: RayCounts,
 }
@@ -42,7 +45,7 @@ impl RecordedRays {
 pub struct Recorder<'a> {
     inner: &'a dyn Accel,
     closest: Mutex<Vec<Ray>>,
-    occlusion: Mutex<Vec<Ray>>,
+    occlusion: Mutex<Vec<(Ray, Option<u32>)>>,
 }
 
 impl<'a> Recorder<'a> {
@@ -55,16 +58,22 @@ impl<'a> Recorder<'a> {
         }
     }
 
-    /// The rays recorded so far: `(closest, occlusion)`.
-    pub fn into_rays(self) -> (Vec<Ray>, Vec<Ray>) {
-        let take = |m: Mutex<Vec<Ray>>| m.into_inner().unwrap_or_else(|e| e.into_inner());
-        (take(self.closest), take(self.occlusion))
+    /// The rays recorded so far: `(closest, occlusion)`, each occlusion query with the
+    /// shape it was allowed to skip.
+    pub fn into_rays(self) -> (Vec<Ray>, Vec<(Ray, Option<u32>)>) {
+        // A poisoned lock only means another recording thread panicked; the list is intact.
+        let closest = self.closest.into_inner().unwrap_or_else(|e| e.into_inner());
+        let occlusion = self
+            .occlusion
+            .into_inner()
+            .unwrap_or_else(|e| e.into_inner());
+        (closest, occlusion)
     }
 }
 
-fn push(list: &Mutex<Vec<Ray>>, ray: &Ray) {
+fn push<T>(list: &Mutex<Vec<T>>, item: T) {
     // A poisoned lock only means another recording thread panicked; the list is intact.
-    list.lock().unwrap_or_else(|e| e.into_inner()).push(*ray);
+    list.lock().unwrap_or_else(|e| e.into_inner()).push(item);
 }
 
 impl Accel for Recorder<'_> {
@@ -78,13 +87,18 @@ impl Accel for Recorder<'_> {
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        push(&self.closest, ray);
+        push(&self.closest, *ray);
         self.inner.intersect(ray)
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
-        push(&self.occlusion, ray);
+        push(&self.occlusion, (*ray, None));
         self.inner.occluded(ray)
+    }
+
+    fn occluded_except(&self, ray: &Ray, except: u32) -> bool {
+        push(&self.occlusion, (*ray, Some(except)));
+        self.inner.occluded_except(ray, except)
     }
 }
 
@@ -103,9 +117,11 @@ pub fn record_render(
     let mut observer = |_: &crate::film::Film, _: &render::PassReport| Control::Continue;
     let out = pool.install(|| render::render(scene, &recorder, &settings, &mut observer));
     let (closest, occlusion) = recorder.into_rays();
+    let (occlusion, occlusion_except) = occlusion.into_iter().unzip();
     Ok(RecordedRays {
         closest,
         occlusion,
+        occlusion_except,
         counts: out.rays,
     })
 }
@@ -135,6 +151,15 @@ mod tests {
             let again = record_render(&scene, accel.as_ref(), strategy, 2, 7).unwrap();
             assert_eq!(again.closest, rec.closest);
             assert_eq!(again.occlusion, rec.occlusion);
+            assert_eq!(again.occlusion_except, rec.occlusion_except);
+            // Shadow rays name the light they run to.
+            let lights: Vec<u32> = scene.lights.iter().map(|l| l.shape).collect();
+            assert!(
+                rec.occlusion_except
+                    .iter()
+                    .all(|e| e.is_some_and(|g| lights.contains(&g))),
+                "{strategy}"
+            );
         }
     }
 }

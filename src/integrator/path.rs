@@ -173,7 +173,7 @@ impl<'a> PathTracer<'a> {
         let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
         let in_dir = (l.p - p.p).normalize();
         let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0 && p.ng.dot(in_dir) > 0.0;
-        if !prob.is_finite() || prob <= 0.0 || !facing || !self.visible(p, l.p, counts) {
+        if !prob.is_finite() || prob <= 0.0 || !facing || !self.visible(p, light, l.p, counts) {
             return Vec3::ZERO;
         }
         brdf.eval(p.ns, wo, in_dir) * light.radiance / prob
@@ -201,7 +201,7 @@ impl<'a> PathTracer<'a> {
         if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
             return Vec3::ZERO;
         }
-        if !self.visible(p, l.p, counts) {
+        if !self.visible(p, light, l.p, counts) {
             return Vec3::ZERO;
         }
         // The roulette stays out of the weights: any pair summing to one is unbiased.
@@ -250,11 +250,20 @@ impl<'a> PathTracer<'a> {
         })
     }
 
-    /// Shadow ray from `p` to the light point `l` through the backend's occlusion query.
-    fn visible(&self, p: &SurfacePoint, l: Vec3, counts: &mut RayCounts) -> bool {
+    /// Shadow ray from `p` to the point `l` of `light` through the backend's occlusion
+    /// query. The light itself need not be tested: `l` faces `p` (area sampling checks
+    /// it; cone sampling picks the first point along the direction), so the segment
+    /// short of `l` runs outside the sphere.
+    fn visible(
+        &self,
+        p: &SurfacePoint,
+        light: &SphereLight,
+        l: Vec3,
+        counts: &mut RayCounts,
+    ) -> bool {
         counts.shadow += 1;
         let shadow = Ray::segment(p.origin, l - p.origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
-        !self.accel.occluded(&shadow)
+        !self.accel.occluded_except(&shadow, light.shape)
     }
 }
 

@@ -194,3 +194,72 @@ fn a_backend_can_be_shared_across_threads() {
         drop(accel);
     }
 }
+
+#[test]
+fn shadow_rays_skip_only_the_light_they_run_to() {
+    // Shapes: a floor square at z = 1, light 1 above it, light 2 beside light 1, a
+    // plain sphere (not a light) past light 2.
+    let square = Shape::Mesh(Mesh {
+        positions: vec![
+            Vec3::new(-1.0, -1.0, 1.0),
+            Vec3::new(1.0, -1.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(-1.0, 1.0, 1.0),
+        ],
+        normals: Vec::new(),
+        triangles: vec![[0, 1, 2], [0, 2, 3]],
+        material: 0,
+    });
+    let sphere = |x: f32, material: u32| {
+        Shape::Sphere(pathlight::scene::Sphere {
+            center: Vec3::new(x, 0.0, 5.0),
+            radius: 1.0,
+            material,
+        })
+    };
+    let scene = testscene::scene_with(vec![square, sphere(0.0, 1), sphere(3.0, 1), sphere(6.0, 0)]);
+    assert_eq!(scene.lights.len(), 2);
+    // Straight up through the floor and light 1: the floor blocks whatever is skipped.
+    let up = Ray::segment(Vec3::new(0.5, 0.0, 0.0), Vec3::Z, 0.0, 10.0);
+    // Above the floor, along x through light 1, light 2 and the plain sphere.
+    let along = |tmax: f32| Ray::segment(Vec3::new(-3.0, 0.0, 5.0), Vec3::X, 0.0, tmax);
+    for kind in BackendKind::ALL {
+        let accel = build(kind, &scene).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        for except in 0..4 {
+            assert!(
+                accel.occluded_except(&up, except),
+                "{kind}: floor, skip {except}"
+            );
+        }
+        // Through light 1 only (it ends before light 2, whose near side is at x = 2).
+        let r = along(4.5);
+        assert!(accel.occluded(&r), "{kind}");
+        assert!(
+            accel.occluded_except(&r, 2),
+            "{kind}: light 2 skipped, light 1 blocks"
+        );
+        // Every backend skips the light it is told to (Embree through a mask bit of the
+        // light's own; its ray masks are on in the libraries CI tests).
+        assert!(!accel.occluded_except(&r, 1), "{kind}: light 1 not skipped");
+        // Past light 2 and into the plain sphere: skipping one light leaves the other.
+        assert!(
+            accel.occluded_except(&along(7.0), 1),
+            "{kind}: light 2 must block"
+        );
+        assert!(
+            accel.occluded_except(&along(7.0), 2),
+            "{kind}: light 1 must block"
+        );
+        // A shape that is not a light is never skipped by Embree's masks; brute force
+        // and obvhs skip any shape, which the contract allows. Only the plain sphere
+        // lies on this segment.
+        let beyond = Ray::segment(Vec3::new(4.5, 0.0, 5.0), Vec3::X, 0.0, 3.0);
+        assert!(accel.occluded(&beyond), "{kind}");
+        if kind == BackendKind::Embree {
+            assert!(
+                accel.occluded_except(&beyond, 3),
+                "{kind}: plain sphere skipped"
+            );
+        }
+    }
+}

@@ -152,6 +152,15 @@ impl Device {
         )
     }
 
+    /// Whether the library was built with ray masks (`EMBREE_RAY_MASK`): without them
+    /// Embree ignores geometry masks.
+    pub(crate) fn ray_masks(&self) -> bool {
+        // SAFETY: `raw` is a live device; the property is a plain integer.
+        unsafe {
+            sys::rtcGetDeviceProperty(self.raw(), sys::RTC_DEVICE_PROPERTY_RAY_MASK_SUPPORTED) != 0
+        }
+    }
+
     /// Returns every error reported since the last check (and the device's sticky
     /// error code) as one [`AccelError::Embree`], naming the step that was checked.
     pub(crate) fn check(&self, step: &str) -> Result<(), AccelError> {

@@ -41,12 +41,20 @@ pub use isa::Isa;
 /// Measured with `build_quality_timing` (`cargo test --release -- --ignored
 /// build_quality --nocapture`): 1.18 M triangles (a wavy height field and a soup of
 /// small random triangles) plus 20 spheres/cylinders, 1 M incoherent closest-hit and
-/// occlusion rays on one thread, Embree 3.13 on a busy 2-core machine, three alternating
-/// rounds each: build 0.81–0.85 s (MEDIUM) vs 0.82–0.98 s (HIGH); intersect
-/// 0.38–0.41 vs 0.30–0.40 Mrays/s; occluded 0.87–0.92 vs 0.69–0.88 Mrays/s. HIGH gave
-/// no measurable trace speed-up for its (slightly) longer builds and larger memory, so
-/// the default MEDIUM it is.
+/// occlusion rays on one thread: no measurable trace speed-up for HIGH. (Embree 3
+/// ignores HIGH on a scene with `RTC_SCENE_FLAG_ROBUST`, see [`SCENE_FLAGS`], so that
+/// measurement compared MEDIUM with itself; without the flag, HIGH made the bundled
+/// scene's render execute the same instructions to 0.01 %, callgrind, while the build
+/// took 38 M instructions more.)
 const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
+
+/// The scene flags: `RTC_SCENE_FLAG_ROBUST`, which makes Embree avoid optimisations that
+/// reduce arithmetic accuracy. Without it the bundled scene's render executes 5.2 %
+/// fewer instructions (callgrind, 80×60, 4 passes, one thread: 239.5 M → 226.9 M) and
+/// takes about 10 % less CPU time, and the backend agreement test passes, but
+/// `interval_is_half_open` fails: a ray whose `tmin` is exactly the `t` of a triangle
+/// (an axis-aligned square at t = 1) misses it, so `[tmin, tmax)` is no longer kept.
+const SCENE_FLAGS: sys::RTCSceneFlags = sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST;
 
 /// [`EmbreeAccel::build`] on a device pinned to `isa` (`None`: Embree's choice).
 pub fn build_pinned(
@@ -63,8 +71,23 @@ pub fn build_pinned(
         }
         Some(i) => Some(i.config()),
     };
-    EmbreeAccel::with_config(&scene.shapes, config.as_deref(), BUILD_QUALITY)
+    EmbreeAccel::with_config(
+        &scene.shapes,
+        &light_shapes(scene),
+        config.as_deref(),
+        BUILD_QUALITY,
+    )
 }
+
+/// The shapes of the scene's lights: what shadow rays may skip.
+fn light_shapes(scene: &crate::scene::Scene) -> Vec<u32> {
+    scene.lights.iter().map(|l| l.shape).collect()
+}
+
+/// Geometry mask bit of every shape that has no bit of its own.
+const COMMON_MASK: u32 = 1 << 31;
+/// Shapes [`Accel::occluded_except`] can skip through a mask bit of their own: bits 0–30.
+const MAX_SKIPPABLE: usize = 31;
 
 /// The Embree version this build is linked against (`MAJOR.MINOR.PATCH`).
 pub fn version() -> String {
@@ -135,6 +158,8 @@ pub struct EmbreeAccel {
     // Field order is drop order: the Embree scene (and with it the device and every
     // geometry whose callbacks point into `user`) is released before `user`.
     scene: Scene,
+    /// For each geometry id, its own mask bit (0: it has none and is never skipped).
+    own_mask: Box<[u32]>,
     /// The user geometries' data; Embree holds pointers into this boxed slice, whose
     /// elements never move. Never read from Rust, only kept alive.
     #[allow(dead_code)]
@@ -144,8 +169,14 @@ pub struct EmbreeAccel {
 impl EmbreeAccel {
     /// Builds over `shapes` on a device created with `config` (Embree's configuration
     /// string, `None` for defaults) and the given build quality.
+    ///
+    /// The first 31 shapes of `skippable` (the scene's lights) get a geometry mask bit
+    /// of their own, so that [`Accel::occluded_except`] skips them without calling
+    /// their intersection routine; every other geometry has the common bit 31. (Where
+    /// the library was built without ray masks, nothing is skipped.)
     pub fn with_config(
         shapes: &[Shape],
+        skippable: &[u32],
         config: Option<&str>,
         quality: sys::RTCBuildQuality,
     ) -> Result<Self, AccelError> {
@@ -161,26 +192,44 @@ impl EmbreeAccel {
             })
             .collect();
         let device = Device::new(config)?;
-        let mut builder =
-            SceneBuilder::new(&device, sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST, quality)?;
+        let mut own_mask = vec![0u32; shapes.len()].into_boxed_slice();
+        if device.ray_masks() {
+            for (bit, &g) in skippable
+                .iter()
+                .filter(|&&g| (g as usize) < shapes.len())
+                .take(MAX_SKIPPABLE)
+                .enumerate()
+            {
+                own_mask[g as usize] = 1 << bit;
+            }
+        }
+        let mut builder = SceneBuilder::new(&device, SCENE_FLAGS, quality)?;
         let mut next_user = user.iter();
         for (id, shape) in shapes.iter().enumerate() {
             let id = id as u32; // fits: checked above
+            let mask = match own_mask[id as usize] {
+                0 => COMMON_MASK,
+                bit => bit,
+            };
             let geometry = match shape {
                 Shape::Mesh(m) if m.triangles.is_empty() => continue,
-                Shape::Mesh(m) => triangle_geometry(builder.device(), m, id)?,
+                Shape::Mesh(m) => triangle_geometry(builder.device(), m, id, mask)?,
                 Shape::Sphere(_) | Shape::Cylinder(_) => {
                     let data = next_user.next().ok_or_else(|| {
                         AccelError::Unsupported("user shape bookkeeping mismatch".into())
                     })?;
-                    user_geometry(builder.device(), data)?
+                    user_geometry(builder.device(), data, mask)?
                 }
             };
             builder.attach(&geometry, id)?;
             // `geometry` drops here: the scene keeps its own reference.
         }
         let scene = builder.commit()?;
-        Ok(EmbreeAccel { scene, user })
+        Ok(EmbreeAccel {
+            scene,
+            own_mask,
+            user,
+        })
     }
 }
 
@@ -195,7 +244,12 @@ pub fn library_version() -> Result<(u32, u32, u32), AccelError> {
 }
 
 /// A committed triangle geometry with a copy of the mesh's vertices and indices.
-fn triangle_geometry(device: &Device, mesh: &Mesh, id: u32) -> Result<Geometry, AccelError> {
+fn triangle_geometry(
+    device: &Device,
+    mesh: &Mesh,
+    id: u32,
+    mask: u32,
+) -> Result<Geometry, AccelError> {
     let nv = mesh.positions.len();
     if let Some(bad) = mesh.triangles.iter().flatten().find(|&&k| k as usize >= nv) {
         return Err(AccelError::Unsupported(format!(
@@ -233,13 +287,14 @@ fn triangle_geometry(device: &Device, mesh: &Mesh, id: u32) -> Result<Geometry, 
         for (i, tri) in mesh.triangles.iter().enumerate() {
             indices.add(i).write(*tri);
         }
+        sys::rtcSetGeometryMask(geometry.raw(), mask);
     }
     geometry.commit()?;
     Ok(geometry)
 }
 
 /// A committed one-primitive user geometry whose callbacks read `data`.
-fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelError> {
+fn user_geometry(device: &Device, data: &UserShape, mask: u32) -> Result<Geometry, AccelError> {
     let geometry = Geometry::new(device, sys::RTC_GEOMETRY_TYPE_USER)?;
     let ptr = callbacks::user_ptr(data);
     // SAFETY: the geometry is live; `ptr` points into the boxed slice owned by the
@@ -251,6 +306,7 @@ fn user_geometry(device: &Device, data: &UserShape) -> Result<Geometry, AccelErr
         sys::rtcSetGeometryBoundsFunction(geometry.raw(), Some(callbacks::bounds), ptr);
         sys::rtcSetGeometryIntersectFunction(geometry.raw(), Some(callbacks::intersect));
         sys::rtcSetGeometryOccludedFunction(geometry.raw(), Some(callbacks::occluded));
+        sys::rtcSetGeometryMask(geometry.raw(), mask);
     }
     device.check("user geometry set-up")?;
     geometry.commit()?;
@@ -266,8 +322,8 @@ fn in_embree_range(ray: &Ray) -> bool {
     ray.origin.abs().max(ray.dir.abs()).max_element() <= EMBREE_FLT_LARGE
 }
 
-/// An Embree ray over `[tmin, tfar]`.
-fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
+/// An Embree ray over `[tmin, tfar]` that tests the geometries with a bit of `mask`.
+fn embree_ray(ray: &Ray, tfar: f32, mask: u32) -> sys::RTCRay {
     sys::RTCRay {
         org_x: ray.origin.x,
         org_y: ray.origin.y,
@@ -278,8 +334,7 @@ fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
         dir_z: ray.dir.z,
         time: 0.0,
         tfar,
-        // Embree 4's default geometry mask is 1 (3's is all ones): hit everything.
-        mask: u32::MAX,
+        mask,
         id: 0,
         flags: 0,
     }
@@ -287,7 +342,7 @@ fn embree_ray(ray: &Ray, tfar: f32) -> sys::RTCRay {
 
 impl Accel for EmbreeAccel {
     fn build(scene: &crate::scene::Scene) -> Result<Self, AccelError> {
-        EmbreeAccel::with_config(&scene.shapes, None, BUILD_QUALITY)
+        EmbreeAccel::with_config(&scene.shapes, &light_shapes(scene), None, BUILD_QUALITY)
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
@@ -295,7 +350,7 @@ impl Accel for EmbreeAccel {
             return None;
         }
         let mut rayhit = sys::RTCRayHit {
-            ray: embree_ray(ray, ray.tmax),
+            ray: embree_ray(ray, ray.tmax, u32::MAX),
             hit: sys::RTCHit {
                 geomID: sys::RTC_INVALID_GEOMETRY_ID,
                 primID: sys::RTC_INVALID_GEOMETRY_ID,
@@ -316,6 +371,19 @@ impl Accel for EmbreeAccel {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_masked(ray, u32::MAX)
+    }
+
+    fn occluded_except(&self, ray: &Ray, except: u32) -> bool {
+        let own = self.own_mask.get(except as usize).copied().unwrap_or(0);
+        self.occluded_masked(ray, !own)
+    }
+}
+
+impl EmbreeAccel {
+    /// Any hit on a geometry whose mask shares a bit with `mask`.
+    #[inline]
+    fn occluded_masked(&self, ray: &Ray, mask: u32) -> bool {
         if !ray.is_valid() || !in_embree_range(ray) {
             return false;
         }
@@ -324,7 +392,7 @@ impl Accel for EmbreeAccel {
         } else {
             ray.tmax
         };
-        let mut r = embree_ray(ray, tfar);
+        let mut r = embree_ray(ray, tfar, mask);
         self.scene.occluded1(&mut r);
         r.tfar == f32::NEG_INFINITY
     }

@@ -4,7 +4,7 @@ use crate::math::Vec3;
 use crate::scene::{Cylinder, CylinderPart, Sphere};
 
 fn build(shapes: &[Shape]) -> EmbreeAccel {
-    match EmbreeAccel::with_config(shapes, None, BUILD_QUALITY) {
+    match EmbreeAccel::with_config(shapes, &[], None, BUILD_QUALITY) {
         Ok(a) => a,
         Err(e) => panic!("build failed: {e}"),
     }
@@ -190,7 +190,7 @@ fn embree_errors_surface_as_accel_errors() {
     // The error was consumed: the device is clean again.
     assert!(device.check("after").is_ok());
     // A configuration string Embree does not accept.
-    match EmbreeAccel::with_config(&[], Some("verbose=foo"), BUILD_QUALITY) {
+    match EmbreeAccel::with_config(&[], &[], Some("verbose=foo"), BUILD_QUALITY) {
         Err(AccelError::Embree(_)) => {}
         Err(e) => panic!("wrong error kind: {e}"),
         Ok(_) => panic!("bogus configuration accepted"),
@@ -205,7 +205,7 @@ fn out_of_range_mesh_index_is_an_error() {
         ..Default::default()
     };
     assert!(matches!(
-        EmbreeAccel::with_config(&[Shape::Mesh(m)], None, BUILD_QUALITY),
+        EmbreeAccel::with_config(&[Shape::Mesh(m)], &[], None, BUILD_QUALITY),
         Err(AccelError::Unsupported(_))
     ));
 }
@@ -354,7 +354,7 @@ fn build_quality_timing() {
         })
         .collect();
     // One warm-up build (thread pool start-up, page faults), then alternate the two.
-    drop(EmbreeAccel::with_config(&shapes, None, BUILD_QUALITY).expect("build"));
+    drop(EmbreeAccel::with_config(&shapes, &[], None, BUILD_QUALITY).expect("build"));
     let qualities = [
         ("MEDIUM", sys::RTC_BUILD_QUALITY_MEDIUM),
         ("HIGH", sys::RTC_BUILD_QUALITY_HIGH),
@@ -362,7 +362,7 @@ fn build_quality_timing() {
     for round in 0..6 {
         let (name, q) = qualities[round % 2];
         let t0 = Instant::now();
-        let a = EmbreeAccel::with_config(&shapes, None, q).expect("build");
+        let a = EmbreeAccel::with_config(&shapes, &[], None, q).expect("build");
         let build = t0.elapsed().as_secs_f64();
         let t0 = Instant::now();
         let hits = rays.iter().filter(|r| a.intersect(r).is_some()).count();

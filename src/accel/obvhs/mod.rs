@@ -358,6 +358,19 @@ impl Accel for ObvhsAccel {
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_skipping(ray, u32::MAX)
+    }
+
+    fn occluded_except(&self, ray: &Ray, except: u32) -> bool {
+        self.occluded_skipping(ray, except)
+    }
+}
+
+impl ObvhsAccel {
+    /// Any hit on a primitive of a shape other than `skip` (`u32::MAX`: none skipped;
+    /// geometry ids are below it, see `build_with`).
+    #[inline]
+    fn occluded_skipping(&self, ray: &Ray, skip: u32) -> bool {
         if !ray.is_valid() || self.prims.is_empty() {
             return false;
         }
@@ -368,7 +381,7 @@ impl Accel for ObvhsAccel {
         // `ray_traverse_miss` stops at the first primitive whose returned t is below the
         // traversal tmax; 0 means "hit", infinity "keep going".
         !self.bvh.ray_traverse_miss(tr.ray, |_, i| {
-            if self.prims[i].intersect(&pre, ray).is_some() {
+            if self.ids[i].0 != skip && self.prims[i].intersect(&pre, ray).is_some() {
                 0.0
             } else {
                 f32::INFINITY
