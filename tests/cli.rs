@@ -1,22 +1,12 @@
 //! The command line as a user meets it: bad flags and bad scenes exit non-zero with one
 //! clear line, outputs and checkpoints are written, Ctrl-C leaves a valid image.
 
+mod common;
+use common::{pathlight, run};
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn pathlight() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_pathlight"))
-}
-
-fn run(args: &[&str], cwd: &Path) -> Output {
-    pathlight()
-        .args(args)
-        .current_dir(cwd)
-        .stdin(Stdio::null())
-        .output()
-        .expect("pathlight runs")
-}
 
 fn tmpdir() -> tempfile::TempDir {
     tempfile::tempdir().expect("temp dir")

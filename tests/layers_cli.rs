@@ -168,6 +168,10 @@ fn png_and_hdr_outputs_get_a_file_per_layer() {
     assert!((0.3..0.7).contains(&mean), "normal layer mean {mean}");
 }
 
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
 #[test]
 fn target_error_stops_the_render_when_the_estimate_is_reached() {
     let d = tempfile::tempdir().unwrap();
@@ -176,8 +180,7 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         dir,
         &["--target-error", "0.2", "--stats", "s.json", "-o", "a.exr"],
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("s.json")).unwrap()).unwrap();
+    let v = json(&dir.join("s.json"));
     let passes = v["passes"]["in_film"].as_u64().unwrap();
     let rel = v["error_estimate"]["relative_standard_error"]
         .as_f64()
@@ -189,8 +192,7 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         dir,
         &["--target-error", "0.05", "--stats", "t.json", "-o", "b.exr"],
     );
-    let t: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("t.json")).unwrap()).unwrap();
+    let t = json(&dir.join("t.json"));
     let more = t["passes"]["in_film"].as_u64().unwrap();
     assert!(more > passes, "{more} vs {passes} passes: {err}");
     assert!(
@@ -212,8 +214,7 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
             "c.exr",
         ],
     );
-    let u: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("u.json")).unwrap()).unwrap();
+    let u = json(&dir.join("u.json"));
     assert_eq!(u["passes"]["in_film"], 12);
     for (args, needle) in [
         (
