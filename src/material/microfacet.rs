@@ -10,6 +10,7 @@
 //! `tan²θ = sin²θ / cos²θ` stays accurate near the normal.
 #![forbid(unsafe_code)]
 
+use super::phong_shadowing::PhongShadowing;
 use crate::math::{Vec2, Vec3};
 use std::f32::consts::PI;
 use std::fmt;
@@ -68,15 +69,23 @@ pub struct Distribution {
     exponent: f32,
     /// Beckmann's and GGX's width, `sqrt(2 / (exponent + 2))`.
     width: f32,
+    /// Phong's shadowing (its table rows); the default, unused, for the others.
+    phong: PhongShadowing,
 }
 
 impl Distribution {
     /// The distribution `kind` for the Phong exponent `exponent ≥ 0`.
     pub fn new(kind: Microfacet, exponent: f32) -> Self {
+        let width = (2.0 / (exponent + 2.0)).sqrt();
         Distribution {
             kind,
             exponent,
-            width: (2.0 / (exponent + 2.0)).sqrt(),
+            width,
+            phong: if kind == Microfacet::Phong {
+                PhongShadowing::new(width)
+            } else {
+                PhongShadowing::default()
+            },
         }
     }
 
@@ -111,15 +120,20 @@ impl Distribution {
 
     /// Smith's shadowing `G1(v) = 1 / (1 + Λ(v))` for a direction at `cos` > 0 and `sin2`
     /// from the normal (the caller checks that `v` is on the front of the microfacet).
-    /// Phong uses Beckmann's with its width, as Walter et al. suggest.
+    /// Each distribution has its own exact Λ (Phong's interpolated in a table built once,
+    /// see the `phong_shadowing` module).
     pub fn g1(&self, cos: f32, sin2: f32) -> f32 {
         if cos <= 0.0 {
             return 0.0;
         }
-        let tan2 = sin2 / (cos * cos);
         match self.kind {
-            Microfacet::Ggx => 2.0 / (1.0 + (1.0 + self.width * self.width * tan2).sqrt()),
-            Microfacet::Beckmann | Microfacet::Phong => {
+            Microfacet::Phong => self.phong.g1(cos, self.width * sin2.sqrt()),
+            Microfacet::Ggx => {
+                let tan2 = sin2 / (cos * cos);
+                2.0 / (1.0 + (1.0 + self.width * self.width * tan2).sqrt())
+            }
+            Microfacet::Beckmann => {
+                let tan2 = sin2 / (cos * cos);
                 if tan2 == 0.0 {
                     return 1.0;
                 }

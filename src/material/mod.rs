@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 mod microfacet;
+mod phong_shadowing;
 #[cfg(test)]
 mod tests;
 

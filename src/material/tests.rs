@@ -215,15 +215,30 @@ fn albedo_quadrature(b: &Glossy, wo: Vec3, k: usize) -> f64 {
 
 #[test]
 fn white_furnace_albedo_by_sampling_matches_quadrature() {
-    // A pure specular lobe (Kd = 0, Ks = 1) and an even mix (Kd + Ks = 1): sampling, the
-    // lobe choice and the mixture's pdf against quadrature of f·cos. 200 000 samples give
-    // σ ≈ 1e-3 of the mean; the 400 × 1600 midpoint grid's error on lobes this wide
-    // (exponent ≤ 100) is below 1e-4, so the two must agree within 4σ.
+    // A pure specular lobe (Kd = 0, Ks = 1: Fresnel 1) from rough to sharp and from the
+    // normal to 89°, and an even mix (Kd + Ks = 1) at two exponents: sampling, the lobe
+    // choice and the mixture's pdf against quadrature of f·cos. 200 000 samples give σ of
+    // 1e-3 to 1e-2 of the mean (the larger at 89°); the 400 × 1600 midpoint grid is within
+    // 3e-5 of the integral for these lobes (it moves by < 2e-5 from 800 × 3200, error ∝
+    // h²), so the two must agree within 4σ + 1e-4.
+    //
+    // With each D's exact Smith G1 the pure lobe's single-scattering albedo
+    // ∫ D G1(ωo) G1(ωi) / (4 cos θo) dωi is at most 1 (G1(ωi) ≤ 1 and the visible normals
+    // integrate to 1): both estimates must show it, the quadrature within its 1e-4 and the
+    // sampled mean within 4σ, for every distribution and exponent, Phong's included.
     for kind in Microfacet::ALL {
-        for exponent in [1.0, 100.0] {
+        for exponent in [0.0, 1.0, 2.0, 5.0, 10.0, 100.0] {
             for (kd, ks) in [(0.0, 1.0), (0.5, 0.5)] {
+                if kd > 0.0 && exponent != 1.0 && exponent != 100.0 {
+                    continue;
+                }
                 let b = Glossy::new(Vec3::splat(kd), Vec3::splat(ks), exponent, kind);
-                for theta in [0.0, 60.0, 85.0] {
+                let angles: &[f32] = if kd > 0.0 {
+                    &[0.0, 60.0, 85.0]
+                } else {
+                    &[0.0, 45.0, 75.0, 85.0, 89.0]
+                };
+                for &theta in angles {
                     let wo = at_degrees(theta);
                     let (mean, sigma) = albedo_sampled(&b, wo, 200_000);
                     let quad = albedo_quadrature(&b, wo, 400);
@@ -233,6 +248,14 @@ fn white_furnace_albedo_by_sampling_matches_quadrature() {
                         (mean - quad).abs() < 4.0 * sigma + 1e-4,
                         "{what}: sampled {mean} ± {sigma}, quadrature {quad}"
                     );
+                    if kd == 0.0 {
+                        assert!(quad <= 1.0 + 1e-4, "{what}: albedo {quad} by quadrature");
+                        // (+1e-6: f32 rounding where every weight is 1 and σ = 0.)
+                        assert!(
+                            mean <= 1.0 + 4.0 * sigma + 1e-6,
+                            "{what}: albedo {mean} ± {sigma} by sampling"
+                        );
+                    }
                 }
             }
         }
@@ -274,30 +297,5 @@ fn a_lobe_choice_is_drawn_only_with_two_lobes() {
         let mut s = Counting::start(1, 2, 3);
         b.sample(Vec3::Z, wo, &mut s);
         assert_eq!(s.1, numbers, "kd {kd} ks {ks}");
-    }
-}
-
-#[test]
-fn specular_lobe_albedo_is_at_most_one() {
-    // Kd = 0, Ks = 1 (Fresnel 1): the single-scattering albedo ∫ D G / (4 cos θo) dωi ≤ 1
-    // from every angle. Phong with Beckmann's shadowing (Walter et al.'s pairing) gains
-    // energy at grazing angles below exponent ~20 (1.15 at exponent 1, 85°), so it is
-    // held to this from exponent 20 on; the README says so. The 400 × 1600 midpoint grid
-    // is within 1e-4 of the integral for these lobes (exponent ≤ 100).
-    for kind in Microfacet::ALL {
-        let exponents: &[f32] = match kind {
-            Microfacet::Phong => &[20.0, 100.0],
-            _ => &[0.0, 1.0, 20.0, 100.0],
-        };
-        for &exponent in exponents {
-            let b = Glossy::new(Vec3::ZERO, Vec3::ONE, exponent, kind);
-            for theta in [0.0, 30.0, 60.0, 75.0, 85.0, 89.0] {
-                let a = albedo_quadrature(&b, at_degrees(theta), 400);
-                assert!(
-                    a <= 1.0 + 1e-4,
-                    "{kind} exponent {exponent} at {theta}°: albedo {a}"
-                );
-            }
-        }
     }
 }
