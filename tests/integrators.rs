@@ -337,17 +337,54 @@ fn strategies_converge_to_the_same_image() {
     let mut scene = pathlight::scene::bundled_test_scene().scene;
     scene.width = 96;
     scene.height = 72;
-    assert_strategies_agree(&scene, 256);
+    assert_strategies_agree(&scene, 256, &[0, 1, 2], 200);
 }
 
 #[test]
 fn strategies_converge_to_the_same_image_with_glossy_materials() {
-    assert_strategies_agree(&glossy_scene(96, 72), 256);
+    assert_strategies_agree(&glossy_scene(96, 72), 256, &[0, 1, 2], 200);
+}
+
+/// A glossy floor seen at 53° from the normal (GGX, `Kd = 0`, `Ks = 0.8`, exponent 200:
+/// width 0.1) with a small sphere light (radius 0.25 at distance 2.5, radiance 20) where it
+/// mirrors the camera, which looks at the mirror point with a narrow field (64 × 48): the
+/// image is the highlight, every bit of light in it is carried by the specular lobe, and
+/// nothing reaches the floor's point a second time (the floor is the only surface).
+fn highlight_scene() -> Scene {
+    let mut scene = analytic(20.0, 0.25, 0.0, 0.0);
+    scene.materials[0] = Material::glossy(Vec3::ZERO, Vec3::splat(0.8), 200.0);
+    let center = Vec3::new(2.0, 0.0, 1.5);
+    if let Shape::Sphere(light) = &mut scene.shapes[1] {
+        light.center = center;
+    }
+    scene.lights[0].center = center;
+    let eye = Vec3::new(-2.0, 0.0, 1.5);
+    scene.camera = Camera {
+        eye,
+        orientation: Quat::from_rotation_arc(-Vec3::Z, (Vec3::ZERO - eye).normalize()),
+        ry: 0.12,
+    };
+    (scene.width, scene.height) = (64, 48);
+    scene
+}
+
+#[test]
+fn strategies_agree_where_the_specular_lobe_carries_the_light() {
+    // Implicit paths reach the light only by sampling the lobe and MIS weighs by its pdf,
+    // while next-event estimation never uses it here: an error in the specular pdf moves
+    // implicit and MIS away from explicit in every block of the highlight. 256 passes give
+    // the 48 blocks' means a σ (from the passes) of 1.5-7.4 % with implicit, 1.0-3.7 % with
+    // explicit, 0.3-0.7 % with MIS; the limit is χ²'s at p = 1e-4 as for the other scenes.
+    // The green channel alone is tested: the three are proportional here, so their z would
+    // be one number three times. A specular pdf 30 % too high gives χ² = 1007 (limit 93),
+    // 10 % too high 162.
+    assert_strategies_agree(&highlight_scene(), 256, &[1], 30);
 }
 
 /// The block χ² test: every pair of strategies gives the same 8×8 block means within their
-/// σ over `passes` independent passes.
-fn assert_strategies_agree(scene: &Scene, passes: u32) {
+/// σ over `passes` independent passes, over the colour `channels` given (0, 1, 2) and the
+/// blocks that receive light; at least `min_tested` block·channels must be tested.
+fn assert_strategies_agree(scene: &Scene, passes: u32, channels: &[usize], min_tested: usize) {
     let accel = accel::build(BackendKind::Embree, scene).unwrap();
     // A different seed per strategy keeps the estimates independent, so the variance of a
     // difference is the sum of the two variances.
@@ -363,6 +400,9 @@ fn assert_strategies_agree(scene: &Scene, passes: u32) {
             let zs: Vec<f64> = stats[a]
                 .iter()
                 .zip(&stats[b])
+                .enumerate()
+                .filter(|(i, _)| channels.contains(&(i % 3)))
+                .map(|(_, pair)| pair)
                 .filter(|((_, sa), (_, sb))| sa * sa + sb * sb > 0.0)
                 .map(|((ma, sa), (mb, sb))| (ma - mb) / (sa * sa + sb * sb).sqrt())
                 .collect();
@@ -377,7 +417,7 @@ fn assert_strategies_agree(scene: &Scene, passes: u32) {
                 Strategy::ALL[a],
                 Strategy::ALL[b]
             );
-            assert!(k > 200.0);
+            assert!(k >= min_tested as f64, "only {k} block·channels tested");
             assert!(chi2 < limit, "strategies disagree: χ² {chi2} > {limit}");
             // Binomial bound on 3σ excursions (p = 0.27 %): mean + 4 sd + 1.
             let p = 0.0027;
