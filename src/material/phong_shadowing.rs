@@ -11,12 +11,14 @@
 //!
 //! with `x = α² = 2/(e+2)` and `I` the regularised incomplete beta function (the tail of
 //! the t distribution); as `e → ∞` (`x → 0`) it tends to Beckmann's
-//! `W = e^{−a²}/(2√π) − (a/2) erfc(a)`. `W` is finite and smooth over `x ∈ [0, 1]`
-//! (`e ≥ 0`) and `y = a / (1 + a) ∈ [0, 1]` (grazing to normal incidence), so it is
-//! tabulated in f64 once on that square and interpolated bilinearly, and
+//! `W = e^{−a²}/(2√π) − (a/2) erfc(a)`. `W` is finite and continuous over `x ∈ [0, 1]`
+//! (`e ≥ 0`) and `y = a / (1 + a) ∈ [0, 1]` (grazing to normal incidence; smooth but at
+//! `y = 1`, where it vanishes), so it is computed in f64 once on a grid of that square
+//! and interpolated (cubically in `x`, linearly in `y`), and
 //! `G1 = 1 / (1 + Λ) = a / (a + W)`. The relative error of `G1` from interpolation is
-//! `|δW| / (a + W)`, below 5e-6 over the whole square (checked by the tests against the
-//! formula and, independently, against a brute-force integral of `D` over the sphere).
+//! `|δW| / (a + W)`, below 5e-6 over the whole square (measured 3.9e-6, near `a = 1` of
+//! the Beckmann limit; checked by the tests against the formula and, independently,
+//! against a brute-force integral of `D` over the microfacet normals).
 #![forbid(unsafe_code)]
 
 use std::f64::consts::PI;
