@@ -8,6 +8,7 @@ mod merge;
 mod outputs;
 mod plan;
 mod render;
+mod render_args;
 mod resolve;
 mod stats;
 

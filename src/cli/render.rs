@@ -1,185 +1,22 @@
 //! `pathlight render`: a whole render, a pass range or shard of one, or a resumed one.
 
-use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::args::{file_size, image_side, positive};
 use super::outputs::{DENOISE_HELP, error_summary, target_reached, write_denoised, write_outputs};
-use super::plan::{ShardSpec, parse_pass_range, parse_shard};
+pub use super::render_args::RenderArgs;
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
 use super::stats::{ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
 use super::{image_metadata, print_notes, report_dropped, scene_warnings};
-use crate::accel::embree::Isa;
-use crate::accel::{self, BackendKind};
-use crate::film::{self, Film, LayerSet, StateHeader, StateReader};
-use crate::integrator::{Roulette, Strategy};
-use crate::material::Microfacet;
+use crate::accel;
+use crate::film::{self, Film, StateHeader, StateReader};
 use crate::render::{self, Control, PassReport, RenderSettings};
-use crate::sampler::SamplerKind;
 use crate::scene;
-
-/// Options of `pathlight render`.
-#[derive(Args, Debug, Clone)]
-pub struct RenderArgs {
-    /// The `.scn` file; the bundled test scene when omitted (with --resume: the state's).
-    pub scene: Option<PathBuf>,
-    /// Output image(s), format by extension: .exr (linear), .png (sRGB), .hdr. Repeatable.
-    #[arg(short, long = "output", value_name = "OUT")]
-    pub outputs: Vec<PathBuf>,
-    /// Passes (samples per pixel) of the whole render. Default 256 when --time is not
-    /// given either.
-    #[arg(long, value_name = "N", value_parser = positive)]
-    pub spp: Option<u32>,
-    /// Stop after the pass that crosses this many seconds.
-    #[arg(long, value_name = "SECONDS")]
-    pub time: Option<f64>,
-    /// Stop once the image's estimated mean relative standard error is at most E (e.g.
-    /// 0.01 for 1 %), checked every 4 passes; with --spp or --time, whichever comes first.
-    #[arg(long, value_name = "E", conflicts_with_all = ["passes", "shard"])]
-    pub target_error: Option<f64>,
-    /// Output layers beside the image: any of albedo, normal, depth (the first visible
-    /// surface, as denoisers take them) and variance (of each pixel's mean), comma-separated.
-    /// EXR outputs hold them as channels; PNG and HDR outputs get NAME.LAYER.EXT files.
-    #[arg(long = "aov", value_name = "LIST", value_parser = parse_from_str::<LayerSet>)]
-    pub layers: Option<LayerSet>,
-    /// Also write each output denoised by Intel Open Image Denoise (guided by the albedo
-    /// and normal of the first visible surface) as NAME.denoised.EXT; the noisy image
-    /// stays the unbiased result. Needs a build with the `denoise` feature.
-    #[arg(long)]
-    pub denoise: bool,
-    /// Also write the image (and the state) after these pass counts, as NAME-N.EXT beside
-    /// each output.
-    #[arg(long, value_name = "LIST", value_delimiter = ',', value_parser = positive)]
-    pub checkpoints: Vec<u32>,
-    /// How paths find light: mis (multiple importance sampling, the default), explicit
-    /// (the chapter's next-event estimation, 0.5/0.5) or implicit (BRDF sampling only).
-    #[arg(long, value_parser = parse_from_str::<Strategy>)]
-    pub integrator: Option<Strategy>,
-    /// The sample generator: sobol (Owen-scrambled Sobol points, the default) or
-    /// independent.
-    #[arg(long, value_parser = parse_from_str::<SamplerKind>)]
-    pub sampler: Option<SamplerKind>,
-    /// Russian roulette: throughput (pbrt's rule) or chapter (0.8 at every bounce).
-    /// Default: throughput for mis, chapter for implicit and explicit.
-    #[arg(long = "rr", value_name = "ROULETTE", value_parser = parse_from_str::<Roulette>)]
-    pub roulette: Option<Roulette>,
-    /// Throughput roulette: bounces that always continue before it starts (the first
-    /// visible surface is bounce 0). Default 2.
-    #[arg(long, value_name = "N")]
-    pub rr_depth: Option<u32>,
-    /// The normal distribution of glossy materials (brdf lines with ks > 0): ggx (the
-    /// default), beckmann or phong.
-    #[arg(long, value_parser = parse_from_str::<Microfacet>)]
-    pub microfacet: Option<Microfacet>,
-    /// The ray-query backend: embree (the default), obvhs (or brute, the slow test
-    /// reference).
-    #[arg(long, value_parser = parse_from_str::<BackendKind>)]
-    pub backend: Option<BackendKind>,
-    /// Pin Embree's instruction set (sse2, sse4.2, avx, avx2, avx512), so machines with
-    /// different CPUs render the same bits; default: Embree's choice ("unpinned").
-    #[arg(long, value_parser = parse_from_str::<Isa>)]
-    pub isa: Option<Isa>,
-    /// Seed of the random streams (the same seed gives the same image). Default 0.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_parser = positive)]
-    pub threads: Option<u32>,
-    /// Override the scene's image width (keeps the camera's vertical field of view).
-    #[arg(long, value_parser = image_side)]
-    pub width: Option<u32>,
-    /// Override the scene's image height.
-    #[arg(long, value_parser = image_side)]
-    pub height: Option<u32>,
-    /// Refuse scene and mesh files larger than this (bytes, or with K, M, G, T).
-    #[arg(long, value_name = "SIZE", default_value = "4G", value_parser = file_size)]
-    pub max_file_size: u64,
-    /// Keep the render's exact state in FILE, for `pathlight merge` and `--resume`:
-    /// written at every checkpoint, every --state-every seconds and at exit.
-    #[arg(long, value_name = "FILE")]
-    pub state: Option<PathBuf>,
-    /// Also write the state every SECONDS while rendering.
-    #[arg(long, value_name = "SECONDS")]
-    pub state_every: Option<f64>,
-    /// Render only passes A..B (half-open) of the --spp passes (default B); needs --state.
-    #[arg(long, value_name = "A..B", value_parser = parse_pass_range, requires = "state", conflicts_with_all = ["shard", "resume"])]
-    pub passes: Option<Range<u32>>,
-    /// Render shard I of K (I from 0) of the --spp passes; `auto` takes I and K from a
-    /// Slurm job array or a Kubernetes Indexed Job. Needs --state.
-    #[arg(long, value_name = "I/K|auto", value_parser = parse_shard, requires = "state", conflicts_with = "resume")]
-    pub shard: Option<ShardSpec>,
-    /// With --shard auto in a Kubernetes Indexed Job: the number of shards.
-    #[arg(long, value_name = "K", value_parser = positive, requires = "shard")]
-    pub shard_count: Option<u32>,
-    /// Continue the render saved in STATE (its scene and settings); writes STATE again
-    /// unless --state names another file. With --spp, a whole render goes on to N passes.
-    #[arg(long, value_name = "STATE")]
-    pub resume: Option<PathBuf>,
-    /// Also write what the render did as JSON (scene, settings, per-pass times, rays,
-    /// dropped samples, peak memory, files; schema in the README).
-    #[arg(long, value_name = "FILE.json")]
-    pub stats: Option<PathBuf>,
-    /// Make the scene's warnings (an albedo above 1, transmission) errors (nothing is
-    /// rendered), and dropped (NaN, infinite) samples too (the image is still written, the
-    /// exit status is non-zero).
-    #[arg(long)]
-    pub strict: bool,
-    /// No progress bar and no summary (warnings are still printed).
-    #[arg(short, long)]
-    pub quiet: bool,
-    /// Also print the scene loader's minor remarks.
-    #[arg(short, long)]
-    pub verbose: bool,
-}
-
-impl Default for RenderArgs {
-    fn default() -> Self {
-        RenderArgs {
-            scene: None,
-            outputs: Vec::new(),
-            spp: None,
-            time: None,
-            target_error: None,
-            layers: None,
-            denoise: false,
-            checkpoints: Vec::new(),
-            integrator: None,
-            sampler: None,
-            roulette: None,
-            rr_depth: None,
-            microfacet: None,
-            backend: None,
-            isa: None,
-            seed: None,
-            threads: None,
-            width: None,
-            height: None,
-            max_file_size: scene::MAX_FILE_SIZE,
-            state: None,
-            state_every: None,
-            passes: None,
-            shard: None,
-            shard_count: None,
-            resume: None,
-            stats: None,
-            strict: false,
-            quiet: false,
-            verbose: false,
-        }
-    }
-}
-
-fn parse_from_str<T: FromStr<Err = String>>(s: &str) -> Result<T, String> {
-    s.parse()
-}
 
 /// Runs `pathlight render`.
 pub fn run(args: &RenderArgs) -> Result<()> {
