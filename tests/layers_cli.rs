@@ -216,6 +216,58 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
     );
     let u = json(&dir.join("u.json"));
     assert_eq!(u["passes"]["in_film"], 12);
+    // A black image (no light) has no error to wait for: --target-error alone stops.
+    std::fs::write(
+        dir.join("dark.scn"),
+        "screen 20 15\ncamera 0 0 5 0.5\nbrdf 0.5 0.5 0.5 0 0 0 1\nsphere 0 0 0 1\n",
+    )
+    .unwrap();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pathlight"))
+        .args([
+            "render",
+            "-q",
+            "dark.scn",
+            "--target-error",
+            "0.01",
+            "-o",
+            "dark.exr",
+        ])
+        .current_dir(dir)
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed().as_secs() > 60 {
+            child.kill().unwrap();
+            panic!("--target-error on a black image did not stop");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(child.wait().unwrap().success());
+    // The resume of a part of a render has no error of its own to stop on.
+    render(
+        dir,
+        &[
+            "-q",
+            "--spp",
+            "16",
+            "--passes",
+            "0..8",
+            "--state",
+            "part.plstate",
+        ],
+    );
+    fails(
+        &[
+            "render",
+            "--resume",
+            "part.plstate",
+            "--target-error",
+            "0.1",
+        ],
+        dir,
+        "holds part of a render (passes 0..8 of 16)",
+    );
     for (args, needle) in [
         (
             &["--target-error", "0", "-o", "x.exr"][..],
@@ -239,6 +291,10 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         (
             &["--aov", "albedo,glow", "-o", "x.exr"],
             "unknown layer 'glow'",
+        ),
+        (
+            &["--denoise", "--shard", "0/2", "--state", "x.plstate"],
+            "cannot be used with",
         ),
     ] {
         fails(&[&["render"][..], args].concat(), dir, needle);

@@ -81,12 +81,13 @@ pub(super) fn write_outputs(
 
 /// True when the film's error estimate is at most `goal`; looked at once every error group
 /// holds as many passes as the others (so the estimate has its 3 degrees of freedom) and
-/// at least two passes each.
+/// at least two passes each. An image with no pixel above the floor (all black) has no
+/// error to wait for: it is reached.
 pub(super) fn target_reached(film: &Film, goal: f64) -> bool {
     let n = film.passes() as usize;
     n >= 2 * ERROR_GROUPS
         && n.is_multiple_of(ERROR_GROUPS)
-        && film.error_estimate().is_some_and(|e| e.relative <= goal)
+        && film.error_estimate().is_none_or(|e| e.relative <= goal)
 }
 
 /// The summary line's words for the error estimate.
@@ -97,6 +98,6 @@ pub(super) fn error_summary(e: Option<ErrorEstimate>) -> String {
             100.0 * e.relative,
             e.pixels
         ),
-        None => "relative error unknown (fewer than 2 passes)".into(),
+        None => "relative error unknown (fewer than 2 passes, or a black image)".into(),
     }
 }

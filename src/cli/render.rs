@@ -264,12 +264,13 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     }
     let meta = image_metadata(&header, out.film.passes());
     let mut written = write_outputs(&out.film, layers, &outputs, &meta)?;
+    // The state first: a denoiser failure must not lose the passes since the last save.
+    save(&out.film, &mut header)?;
     let t_denoise = Instant::now();
     if args.denoise {
         written.extend(write_denoised(&out.film, &outputs, &meta)?);
     }
     let denoise_time = t_denoise.elapsed();
-    save(&out.film, &mut header)?;
     let error = out.film.error_estimate();
     let passes = out.film.passes();
     if let Some(p) = &args.stats {
@@ -360,7 +361,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             }
         );
     }
-    if args.denoise && !args.quiet {
+    if args.denoise && !args.quiet && !outputs.is_empty() {
         eprintln!(
             "denoised by Open Image Denoise in {:.2} s",
             denoise_time.as_secs_f64()

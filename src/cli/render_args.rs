@@ -32,7 +32,8 @@ pub struct RenderArgs {
     #[arg(long, value_name = "SECONDS")]
     pub time: Option<f64>,
     /// Stop once the image's estimated mean relative standard error is at most E (e.g.
-    /// 0.01 for 1 %), checked every 4 passes; with --spp or --time, whichever comes first.
+    /// 0.01 for 1 %), checked every 4 passes; with --spp or --time, whichever comes first
+    /// (alone, it renders until the target is reached or Ctrl-C).
     #[arg(long, value_name = "E", conflicts_with_all = ["passes", "shard"])]
     pub target_error: Option<f64>,
     /// Output layers beside the image: any of albedo, normal, depth (the first visible
@@ -40,10 +41,11 @@ pub struct RenderArgs {
     /// EXR outputs hold them as channels; PNG and HDR outputs get NAME.LAYER.EXT files.
     #[arg(long = "aov", value_name = "LIST", value_parser = parse_from_str::<LayerSet>)]
     pub layers: Option<LayerSet>,
-    /// Also write each output denoised by Intel Open Image Denoise (guided by the albedo
-    /// and normal of the first visible surface) as NAME.denoised.EXT; the noisy image
-    /// stays the unbiased result. Needs a build with the `denoise` feature.
-    #[arg(long)]
+    /// After the last pass, also write each output denoised by Intel Open Image Denoise
+    /// (guided by the albedo and normal of the first visible surface) as
+    /// NAME.denoised.EXT (checkpoints are not denoised); the noisy image stays the
+    /// unbiased result. Needs a build with the `denoise` feature.
+    #[arg(long, conflicts_with_all = ["passes", "shard"])]
     pub denoise: bool,
     /// Also write the image (and the state) after these pass counts, as NAME-N.EXT beside
     /// each output.

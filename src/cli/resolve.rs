@@ -208,6 +208,15 @@ pub(super) fn plan(
                 ),
             };
             let whole = h.target == [0, h.total_passes];
+            if !whole && args.target_error.is_some() {
+                bail!(
+                    "--target-error: {} holds part of a render (passes {}..{} of {}), which has no error of its own to stop on",
+                    r.path().display(),
+                    h.target[0],
+                    h.target[1],
+                    h.total_passes
+                );
+            }
             let (target, total) = match args.spp {
                 // A whole render resumed with only --time goes on until the time is up.
                 None if whole && open_ended => (None, 0),

@@ -17,7 +17,7 @@
 //! | `dropped_samples`, `paths_below_surface` | as in the summary line |
 //! | `first_dropped` | `[column, row from the top, pass]` or `null` |
 //! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
-//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes (version 2) |
+//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2) |
 //! | `outputs`, `state` | the files written (layer files included), the state |
 
 use std::collections::BTreeMap;

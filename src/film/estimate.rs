@@ -9,11 +9,11 @@
 //! variance of their average whatever the sampler does inside a group; the second moment
 //! over passes would not (Sobol passes are not independent, and it overstates the error).
 //!
-//! For group means `m_g` over `n_g` samples (`N = Σ n_g`, `m = Σ n_g m_g / N`, `K'` groups
-//! holding samples), the variance of the pixel's mean is estimated by
-//! `K'/(K'−1) · Σ (n_g/N)² (m_g − m)²`, which for equal groups is the usual
-//! `s²/K'` with `K' − 1` degrees of freedom (3 once four passes are in). Group sizes differ
-//! by at most one pass in a render of consecutive passes.
+//! For group means `m_g` over `n_g` samples (`N = Σ n_g`, `w_g = n_g/N`,
+//! `m = Σ w_g m_g`, over the groups holding samples), the variance of the pixel's mean is
+//! estimated by `Σ w_g² (m_g − m)² / (1 − Σ w_g²)`: unbiased for any group sizes (the
+//! numerator's expectation is `σ²/N · (1 − Σ w_g²)`), and for `K'` equal groups the usual
+//! `s²/K'` with `K' − 1` degrees of freedom (3 once four passes are in).
 
 use super::{ERROR_GROUPS, Film, Image, QUANTUM};
 
@@ -37,7 +37,7 @@ pub struct ErrorEstimate {
     pub floor: f64,
 }
 
-/// `K'/(K'−1) · Σ (n_g/N)² (m_g − m)²` of group sums `s` and counts `n`, or `None` with
+/// `Σ w_g² (m_g − m)² / (1 − Σ w_g²)` of group sums `s` and counts `n`, or `None` with
 /// fewer than two groups holding samples.
 fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f64> {
     let groups = n.iter().filter(|&&n| n > 0).count();
@@ -47,18 +47,15 @@ fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f6
     let total: u64 = n.iter().sum();
     let total = total as f64;
     let mean = s.iter().sum::<f64>() / total;
-    let spread: f64 = s
-        .iter()
-        .zip(n)
-        .filter(|(_, n)| *n > 0)
-        .map(|(&s, n)| {
-            let w = n as f64 / total;
-            let d = s / n as f64 - mean;
-            w * w * d * d
-        })
-        .sum();
-    let k = groups as f64;
-    Some(k / (k - 1.0) * spread)
+    let (mut spread, mut w2) = (0.0, 0.0);
+    for (&s, n) in s.iter().zip(n).filter(|(_, n)| *n > 0) {
+        let w = n as f64 / total;
+        let d = s / n as f64 - mean;
+        spread += w * w * d * d;
+        w2 += w * w;
+    }
+    // E[spread] = σ²/N · (1 − Σ w²) for independent samples of variance σ².
+    Some(spread / (1.0 - w2))
 }
 
 impl Film {
@@ -151,6 +148,33 @@ mod tests {
         let v2 = variance_of_mean([2.0, 4.0, 6.0, 12.0], [2; 4]).unwrap();
         assert!((v2 - v).abs() < 1e-12, "{v2}");
         assert_eq!(variance_of_mean([5.0, 0.0, 0.0, 0.0], [1, 0, 0, 0]), None);
+    }
+
+    #[test]
+    fn unequal_groups_are_estimated_without_bias() {
+        // Standard normal samples in groups of 10, 10, 10 and 1 (and 5, 1, 0, 0): the true
+        // variance of the mean is 1/N. Over 40 000 trials the mean estimate has a relative
+        // standard error of about sqrt(2/df)/200 ≤ 0.005; allow 0.03. (K'/(K'−1) instead of
+        // 1/(1 − Σw²) gives 0.92 and 0.56.)
+        use rand_core::Rng;
+        let mut rng = rand_pcg::Pcg32::new(7, 11);
+        let mut normal = || {
+            let u = (f64::from(rng.next_u32()) + 0.5) / 4_294_967_296.0;
+            let v = f64::from(rng.next_u32()) / 4_294_967_296.0;
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        for n in [[10u64, 10, 10, 1], [5, 1, 0, 0]] {
+            let total: u64 = n.iter().sum();
+            let trials = 40_000;
+            let mut sum = 0.0;
+            for _ in 0..trials {
+                let s: [f64; ERROR_GROUPS] =
+                    std::array::from_fn(|g| (0..n[g]).map(|_| normal()).sum());
+                sum += variance_of_mean(s, n).unwrap();
+            }
+            let ratio = sum / trials as f64 * total as f64;
+            assert!((ratio - 1.0).abs() < 0.03, "groups {n:?}: {ratio}");
+        }
     }
 
     #[test]

@@ -6,7 +6,9 @@
 //! group into layers). A PNG or HDR output `NAME.EXT` gets one more file per layer,
 //! `NAME.LAYER.EXT`; those formats hold no negative values, so normals are written as
 //! `(n + 1) / 2`, and a miss's infinite depth as 0 (PNG depth is divided by the largest
-//! depth in the image, so it spans `[0, 1]`).
+//! depth in the image, so it spans `[0, 1]`). A PNG layer goes through the sRGB transfer
+//! function like every PNG the renderer writes: decode it as sRGB to get the values back
+//! (to 8 bits); EXR keeps them exact.
 
 use std::collections::BTreeMap;
 use std::fmt;

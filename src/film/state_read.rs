@@ -105,6 +105,18 @@ impl StateReader {
                 "damaged header: more dropped-sample entries than pixels",
             ));
         }
+        let first_sound = match header.first_dropped {
+            None => header.dropped_pixels == 0,
+            Some([pass, pixel]) => {
+                header.dropped_pixels > 0 && u64::from(pixel) < pixels && passes.contains(pass)
+            }
+        };
+        if !first_sound {
+            return Err(invalid(
+                path,
+                "damaged header: the first dropped sample does not match the dropped-sample list",
+            ));
+        }
         let expected = 12
             + u64::from(len)
             + pixels * PIXEL_BYTES
@@ -206,29 +218,54 @@ impl StateReader {
             self.whole.update(bytes);
             Ok(())
         };
+        // Every sum the file holds is bounded by its own samples: each term is below 2^95
+        // (see `sums`). A file that says otherwise is damaged (or made up), and taking it
+        // would break the bound the film's sums rely on.
+        let own = self.passes.count_by_group::<ERROR_GROUPS>();
+        let bound = |samples: u64| -> u128 { u128::from(samples) << 95 };
+        let within = |v: i128, samples: u64| v.unsigned_abs() <= bound(samples);
         let mut buf = vec![0u8; PixelSums::BYTES * 4096];
         for chunk in film.pixels.chunks_mut(4096) {
             let bytes = &mut buf[..chunk.len() * PixelSums::BYTES];
             read(bytes)?;
             for (dst, src) in chunk.iter_mut().zip(bytes.chunks_exact(PixelSums::BYTES)) {
+                let add = PixelSums::read_le(src);
+                let sound =
+                    (0..ERROR_GROUPS).all(|g| add.groups[g].iter().all(|&c| within(c, own[g])));
+                if !sound {
+                    return Err(damaged("a pixel sum is larger than its passes allow"));
+                }
                 *dst = dst
-                    .checked_add(&PixelSums::read_le(src))
+                    .checked_add(&add)
                     .ok_or_else(|| damaged("a pixel sum overflows"))?;
             }
         }
+        let samples: u64 = own.iter().sum();
         if let Some(surface) = &mut film.surface {
             for chunk in surface.chunks_mut(4096) {
                 let bytes = &mut buf[..chunk.len() * SurfaceSums::BYTES];
                 read(bytes)?;
                 for (dst, src) in chunk.iter_mut().zip(bytes.chunks_exact(SurfaceSums::BYTES)) {
+                    let add = SurfaceSums::read_le(src);
+                    let sound = add.hits <= samples
+                        && add
+                            .albedo
+                            .iter()
+                            .chain(&add.normal)
+                            .all(|&c| within(c, samples))
+                        && within(add.depth, add.hits);
+                    if !sound {
+                        return Err(damaged(
+                            "a surface layer sum is larger than its samples allow",
+                        ));
+                    }
                     *dst = dst
-                        .checked_add(&SurfaceSums::read_le(src))
+                        .checked_add(&add)
                         .ok_or_else(|| damaged("a surface layer sum overflows"))?;
                 }
             }
         }
         let pixels = film.pixels.len();
-        let held = film.passes.count_by_group::<ERROR_GROUPS>();
         for _ in 0..self.header.dropped_pixels {
             let mut e = [0u8; DROPPED_BYTES as usize];
             read(&mut e)?;
@@ -238,12 +275,14 @@ impl StateReader {
             if pixel as usize >= pixels || counts.iter().all(|&n| n == 0) {
                 return Err(damaged("a dropped-sample entry is out of range"));
             }
+            if (0..ERROR_GROUPS).any(|g| u64::from(counts[g]) > own[g]) {
+                return Err(damaged("more dropped samples than passes"));
+            }
             let slot = film.dropped.entry(pixel).or_default();
             for g in 0..ERROR_GROUPS {
                 slot[g] = slot[g]
                     .checked_add(counts[g])
-                    .filter(|&n| u64::from(n) <= held[g])
-                    .ok_or_else(|| damaged("more dropped samples than passes"))?;
+                    .ok_or_else(|| damaged("dropped-sample count overflows"))?;
             }
         }
         if let Some([pass, pixel]) = self.header.first_dropped {

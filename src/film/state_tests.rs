@@ -1,7 +1,7 @@
 //! State files: what a damaged, truncated or foreign file gets.
 
 use super::*;
-use crate::film::StateReader;
+use crate::film::{DroppedAt, StateReader};
 use crate::math::Vec3;
 
 fn written(dir: &Path) -> (PathBuf, Film) {
@@ -95,4 +95,55 @@ fn overlapping_passes_are_refused() {
         .add_into(&mut other)
         .unwrap_err();
     assert!(e.to_string().contains("resolution"), "{e}");
+}
+
+#[test]
+fn sums_beyond_what_the_passes_allow_are_refused() {
+    // Checksums are right (write_state computes them), the numbers are not: a sum larger
+    // than its passes' terms can reach would overflow the film's sums later.
+    let dir = tempfile::tempdir().unwrap();
+    let (_, film) = written(dir.path());
+    let mut big = film.clone();
+    big.pixels[0].groups[1][0] = 1i128 << 125;
+    let path = dir.path().join("big.plstate");
+    write_state(&big, &test_header(4, 3, 8), &path).unwrap();
+    assert!(
+        err_of(&path).contains("larger than its passes allow"),
+        "{}",
+        err_of(&path)
+    );
+    // A surface sum likewise, and more hits than samples.
+    let mut surf = Film::with_surface_layers(4, 3, true);
+    surf.passes.insert(0..1).unwrap();
+    surf.surface.as_mut().unwrap()[2].hits = 2;
+    let path = dir.path().join("hits.plstate");
+    write_state(&surf, &test_header(4, 3, 8), &path).unwrap();
+    assert!(
+        err_of(&path).contains("larger than its samples allow"),
+        "{}",
+        err_of(&path)
+    );
+    // More dropped samples in a group than the file's passes in that group.
+    let mut drops = film.clone();
+    drops.dropped.insert(7, [0, 0, 0, 1]);
+    let path = dir.path().join("drops.plstate");
+    write_state(&drops, &test_header(4, 3, 8), &path).unwrap();
+    assert!(
+        err_of(&path).contains("more dropped samples than passes"),
+        "{}",
+        err_of(&path)
+    );
+    // A first dropped sample outside the image.
+    let mut first = film.clone();
+    first.first_dropped = Some(DroppedAt {
+        pass: 1,
+        pixel: 1_000_000,
+    });
+    let path = dir.path().join("first.plstate");
+    write_state(&first, &test_header(4, 3, 8), &path).unwrap();
+    assert!(
+        err_of(&path).contains("first dropped sample"),
+        "{}",
+        err_of(&path)
+    );
 }
