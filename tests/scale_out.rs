@@ -203,7 +203,10 @@ fn bad_merges_name_the_problem_and_write_nothing() {
     );
     let mut flipped = s3.clone();
     let n = flipped.len();
-    flipped[n - 100] ^= 4;
+    // The lowest byte of the last pixel's last sum (before the 32-byte trailer): a small
+    // change that only the checksum catches (a high byte gives a sum its passes cannot
+    // reach, refused before the checksum is known).
+    flipped[n - 48] ^= 4;
     std::fs::write(dir.join("flip.plstate"), &flipped).unwrap();
     fails(
         &[
