@@ -161,11 +161,27 @@ fn png_and_hdr_outputs_get_a_file_per_layer() {
         !dir.join("a.albedo.png").exists(),
         "albedo was not asked for"
     );
-    // Normals are stored as (n + 1) / 2: the room's surfaces face every way, so the layer
-    // is neither black nor clamped.
+    // Normals are stored as (n + 1) / 2, so 2v − 1 is a unit vector wherever a pixel's
+    // samples all see one flat surface — most of the room (edges average to shorter
+    // vectors). RGBE keeps ~1 % of the largest channel: allow 0.03 in the length.
     let n = pathlight::film::read_image(&dir.join("b.normal.hdr")).unwrap();
-    let mean = n.data.iter().map(|p| p[0] + p[1] + p[2]).sum::<f32>() / (3 * n.data.len()) as f32;
-    assert!((0.3..0.7).contains(&mean), "normal layer mean {mean}");
+    let unit = n
+        .data
+        .iter()
+        .filter(|p| {
+            let len = p
+                .iter()
+                .map(|c| (2.0 * c - 1.0).powi(2))
+                .sum::<f32>()
+                .sqrt();
+            (len - 1.0).abs() < 0.03
+        })
+        .count();
+    assert!(
+        unit * 10 > n.data.len() * 8,
+        "{unit} of {} pixels hold unit normals",
+        n.data.len()
+    );
 }
 
 fn json(path: &Path) -> serde_json::Value {
