@@ -60,8 +60,9 @@ fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f6
 
 impl Film {
     /// Per pixel (top row first), the estimated variance of the mean of each channel and of
-    /// the luminance: `None` where fewer than two error groups hold samples.
-    fn pixel_variances(&self) -> Vec<Option<([f64; 3], f64)>> {
+    /// the luminance, with the mean luminance: `None` where fewer than two error groups
+    /// hold samples.
+    fn pixel_variances(&self) -> Vec<Option<([f64; 3], f64, f64)>> {
         self.top_row_first(|i, n| {
             let g = &self.pixels[i].groups;
             let channel = |c: usize| -> [f64; ERROR_GROUPS] {
@@ -71,6 +72,8 @@ impl Film {
             let lum: [f64; ERROR_GROUPS] = std::array::from_fn(|k| {
                 LUMINANCE[0] * r[k] + LUMINANCE[1] * gr[k] + LUMINANCE[2] * b[k]
             });
+            let samples: u64 = n.iter().sum();
+            let mean_y = lum.iter().sum::<f64>() / samples.max(1) as f64;
             Some((
                 [
                     variance_of_mean(r, n)?,
@@ -78,6 +81,7 @@ impl Film {
                     variance_of_mean(b, n)?,
                 ],
                 variance_of_mean(lum, n)?,
+                mean_y,
             ))
         })
     }
@@ -88,7 +92,7 @@ impl Film {
         let data = self
             .pixel_variances()
             .into_iter()
-            .map(|v| v.map_or([f32::NAN; 3], |(rgb, _)| rgb.map(|c| c as f32)))
+            .map(|v| v.map_or([f32::NAN; 3], |(rgb, _, _)| rgb.map(|c| c as f32)))
             .collect();
         self.image(data)
     }
@@ -98,21 +102,19 @@ impl Film {
     pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
         self.pixel_variances()
             .into_iter()
-            .map(|v| v.map_or(f64::NAN, |(_, y)| y))
+            .map(|v| v.map_or(f64::NAN, |(_, y, _)| y))
             .collect()
     }
 
     /// The image's mean relative standard error (see [`ErrorEstimate`]); `None` before two
     /// error groups hold samples or when no pixel is above the floor.
     pub fn error_estimate(&self) -> Option<ErrorEstimate> {
-        let mean = self.mean();
-        let lum = |p: &[f32; 3]| (0..3).map(|c| LUMINANCE[c] * f64::from(p[c])).sum::<f64>();
+        // One walk over the film: each pixel's variance and mean luminance together.
         let known: Vec<(f64, f64)> = self
-            .luminance_variance_of_mean()
+            .pixel_variances()
             .into_iter()
-            .zip(&mean.data)
-            .filter(|(v, _)| !v.is_nan())
-            .map(|(v, p)| (v, lum(p)))
+            .flatten()
+            .map(|(_, v, m)| (v, m))
             .collect();
         if known.is_empty() {
             return None;
