@@ -162,16 +162,15 @@ pub fn render_into(
     } else {
         Vec::new()
     };
-    // Rows of the surface buffer, or empty rows when the film records no surface layers.
-    let surface_width = if surface_buf.is_empty() { 0 } else { w };
     let mut rays = RayCounts::default();
     let mut dropped = 0u64;
     let start = Instant::now();
     let mut pass = settings.first_pass;
     while settings.max_passes.is_none_or(|m| pass < m) {
         let t0 = Instant::now();
+        // A row of first visible surfaces beside each radiance row, when recorded.
         let surface_rows = surface_buf
-            .chunks_mut(surface_width.max(1))
+            .chunks_mut(w)
             .map(Some)
             .chain(std::iter::repeat_with(|| None));
         let rows: Vec<(&mut [Vec3], Option<&mut [SurfaceSample]>)> =
