@@ -70,8 +70,8 @@ impl Light for SphereLight {
         let cos_t = 1.0 - one_minus_cos;
         let sin2_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0);
         let sin_t = sin2_t.sqrt();
-        let phi = 2.0 * PI * u.y;
-        let wi = Frame::from_z(wc).to_world(Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t));
+        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
+        let wi = Frame::from_z(wc).to_world(Vec3::new(sin_t * cos_p, sin_t * sin_p, cos_t));
         // Distance to the near intersection along wi (pbrt's formulation, clamped at the
         // silhouette where the discriminant rounds below zero).
         let ds = dc * cos_t - (r2 - dc2 * sin2_t).max(0.0).sqrt();

@@ -134,6 +134,25 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
     )
 }
 
+/// `(sin 2πu, cos 2πu)` for `u` in `[0, 1)` — the azimuth of every direction sampler —
+/// without a libm call: the angle is reduced to `[−π/4, π/4]` around the nearest quarter
+/// turn and both are Taylor polynomials there (degree 7 and 8, absolute error below
+/// 4e-7), the quarter turn applied by a swap and two sign flips, with no branch.
+#[inline]
+pub fn sin_cos_2pi(u: f32) -> (f32, f32) {
+    // The nearest quarter turn (u ≥ 0, so truncation is a floor).
+    let q = (u * 4.0 + 0.5) as u32;
+    let t = (u - q as f32 * 0.25) * std::f32::consts::TAU;
+    let t2 = t * t;
+    let s = t * (1.0 + t2 * (-1.0 / 6.0 + t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0))));
+    let c = 1.0 + t2 * (-0.5 + t2 * (1.0 / 24.0 + t2 * (-1.0 / 720.0 + t2 * (1.0 / 40320.0))));
+    // sin(t + qπ/2), cos(t + qπ/2): odd quarters swap the two; the sine is negative in
+    // quarters 2 and 3, the cosine in 1 and 2.
+    let (a, b) = if q & 1 == 1 { (c, s) } else { (s, c) };
+    let flip = |x: f32, neg: u32| f32::from_bits(x.to_bits() ^ ((neg & 2) << 30));
+    (flip(a, q), flip(b, q + 1))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -167,5 +186,21 @@ mod tests {
             let q = offset_ray_origin(p, -n);
             assert!(q.z < p.z, "scale {scale}");
         }
+    }
+
+    #[test]
+    fn sin_cos_2pi_matches_libm_over_the_unit_interval() {
+        // Every 2^-20 step of [0, 1) and the last float below 1: the polynomials' error
+        // bound (4e-7) plus rounding.
+        let mut worst = 0.0f64;
+        for u in (0..1u32 << 20)
+            .map(|k| k as f32 / (1u32 << 20) as f32)
+            .chain([1.0f32.next_down()])
+        {
+            let (s, c) = sin_cos_2pi(u);
+            let (es, ec) = (std::f64::consts::TAU * u as f64).sin_cos();
+            worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
+        }
+        assert!(worst < 6e-7, "largest error {worst:e}");
     }
 }

@@ -147,19 +147,19 @@ impl Distribution {
     /// the normals visible from `wo` (GGX), and `wo` mirrored about it. The result may lie
     /// below the surface; [`Distribution::pdf`] is its density everywhere.
     pub fn sample(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        let phi = 2.0 * PI * u.y;
+        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
         let m = match self.kind {
             Microfacet::Phong => {
                 // CDF of cos θm: 1 − cos^(e+2).
                 let cos = u.x.powf(1.0 / (self.exponent + 2.0));
                 let sin = (1.0 - cos * cos).max(0.0).sqrt();
-                Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+                Vec3::new(sin * cos_p, sin * sin_p, cos)
             }
             Microfacet::Beckmann => {
                 let tan2 = -self.width * self.width * (1.0 - u.x).ln();
                 let cos = 1.0 / (1.0 + tan2).sqrt();
                 let sin = (tan2 / (1.0 + tan2)).sqrt();
-                Vec3::new(sin * phi.cos(), sin * phi.sin(), cos)
+                Vec3::new(sin * cos_p, sin * sin_p, cos)
             }
             Microfacet::Ggx => self.sample_visible_ggx(wo, u),
         };
@@ -179,10 +179,10 @@ impl Distribution {
         };
         let t2 = vh.cross(t1);
         let r = u.x.sqrt();
-        let phi = 2.0 * PI * u.y;
-        let p1 = r * phi.cos();
+        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
+        let p1 = r * cos_p;
         let s = 0.5 * (1.0 + vh.z);
-        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * phi.sin();
+        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin_p;
         let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
         Vec3::new(a * nh.x, a * nh.y, nh.z.max(0.0)).normalize()
     }

@@ -264,6 +264,6 @@ impl Brdf for SurfaceBrdf {
 pub fn sample_cosine_hemisphere(u: crate::math::Vec2) -> Vec3 {
     let cos_t = u.x.sqrt();
     let sin_t = (1.0 - u.x).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
+    Vec3::new(sin_t * cos_p, sin_t * sin_p, cos_t)
 }
