@@ -30,6 +30,8 @@ pub struct RenderSettings {
     pub roulette: Roulette,
     /// First bounce of throughput roulette.
     pub rr_depth: u32,
+    /// Most scattering events per path (`--max-depth`); `None`: unlimited, the default.
+    pub max_depth: Option<u32>,
     /// The normal distribution of glossy materials.
     pub microfacet: Microfacet,
     /// The first pass to render (a shard or a resumed render starts later than 0).
@@ -52,6 +54,7 @@ impl RenderSettings {
             sampler: SamplerKind::default(),
             roulette: Roulette::default_for(strategy),
             rr_depth: THROUGHPUT_RR_START,
+            max_depth: None,
             microfacet: Microfacet::default(),
             first_pass: 0,
             max_passes,
@@ -62,7 +65,7 @@ impl RenderSettings {
 
     /// Every setting that changes the image, by name, for render state headers (the seed
     /// and the pass range are recorded apart). `rr_depth` only when throughput roulette
-    /// uses it.
+    /// uses it, `max_depth` only when paths are limited (a state without it is unlimited).
     pub fn image_settings(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::new();
         m.insert("integrator".into(), self.strategy.to_string());
@@ -70,6 +73,9 @@ impl RenderSettings {
         m.insert("roulette".into(), self.roulette.to_string());
         if self.roulette == Roulette::Throughput {
             m.insert("rr_depth".into(), self.rr_depth.to_string());
+        }
+        if let Some(d) = self.max_depth {
+            m.insert("max_depth".into(), d.to_string());
         }
         m.insert("microfacet".into(), self.microfacet.to_string());
         m.insert("layers".into(), self.layers.to_string());
@@ -155,6 +161,7 @@ pub fn render_into(
     assert_eq!((film.width(), film.height()), (w, h), "film size");
     let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
         .with_rr_depth(settings.rr_depth)
+        .with_max_depth(settings.max_depth)
         .with_microfacet(settings.microfacet);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut surface_buf = if film.has_surface_layers() {

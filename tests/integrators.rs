@@ -205,6 +205,35 @@ fn throughput_roulette_is_unbiased_from_any_depth() {
 }
 
 #[test]
+fn max_depth_truncates_the_closed_form_series() {
+    // With at most D scattering events the wall's radiance is the series' first D terms,
+    // L_D = ρ Le s Σ_{k<D} (ρ (1 − s))^k (s = (r/big)², see `closed_sphere_scene`): with
+    // D = 0 the camera sees the unlit wall. Off by one bounce the estimate moves by a term,
+    // 18 %–100 % of it, against the test's σ below 1 % (400 000 samples: implicit paths find the
+    // small light rarely, σ 0.6 % at depth 1).
+    let (le, r, big, rho) = (2.0f32, 1.0f32, 4.0f32, 0.8f32);
+    let (scene, _) = closed_sphere_scene(le, r, big, rho);
+    let s = f64::from((r / big).powi(2));
+    let (le, rho) = (f64::from(le), f64::from(rho));
+    let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+    for strategy in Strategy::ALL {
+        let tracer = |d| {
+            PathTracer::new(&scene, accel.as_ref(), strategy, Roulette::Throughput)
+                .with_max_depth(Some(d))
+        };
+        let (mean, sigma) = estimate_with(tracer(0), &scene, 1000);
+        assert_eq!((mean, sigma), (0.0, 0.0), "{strategy} at depth 0");
+        for d in 1..=3 {
+            let expected: f64 = (0..d)
+                .map(|k| rho * le * s * (rho * (1.0 - s)).powi(k))
+                .sum();
+            let est = estimate_with(tracer(d as u32), &scene, 400_000);
+            assert_unbiased(&format!("closed {strategy} max depth {d}"), est, expected);
+        }
+    }
+}
+
+#[test]
 fn sobol_sampler_is_unbiased_across_scramble_seeds() {
     // 256 independent scramble seeds × 256 passes: the seeds' estimates are i.i.d., so
     // their mean has σ = sd / √256, estimated from them.

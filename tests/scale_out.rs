@@ -590,3 +590,59 @@ fn pinned_instruction_sets_repeat_and_agree_within_noise() {
         &format!("isa is {wide}"),
     );
 }
+
+#[test]
+fn max_depth_is_kept_by_resume_and_merge() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    fails(&["render", "--max-depth", "x"], dir, "--max-depth");
+    fails(&["render", "--max-depth=-1"], dir, "--max-depth");
+    // A limited render's state resumes with its limit, and refuses another.
+    let mut args = vec!["render", "-q", "--width", "40", "--height", "30"];
+    args.extend(["--spp", "8", "--max-depth", "2", "--state", "d.plstate"]);
+    ok(&args, dir);
+    fails(
+        &["render", "--resume", "d.plstate", "--max-depth", "3"],
+        dir,
+        "--max-depth 3 differs from the resumed state's 2",
+    );
+    ok(
+        &[
+            "render",
+            "-q",
+            "--resume",
+            "d.plstate",
+            "--spp",
+            "16",
+            "-o",
+            "d.exr",
+        ],
+        dir,
+    );
+    // An unlimited one refuses a limit.
+    render(dir, &["--state", "u.plstate"]);
+    fails(
+        &["render", "--resume", "u.plstate", "--max-depth", "2"],
+        dir,
+        "--max-depth 2 differs from the resumed state's unlimited",
+    );
+    // Shards rendered with different limits are not one render.
+    render(
+        dir,
+        &[
+            "--shard",
+            "0/2",
+            "--max-depth",
+            "2",
+            "--state",
+            "s0.plstate",
+        ],
+    );
+    render(dir, &["--shard", "1/2", "--state", "s1.plstate"]);
+    fails(
+        &["merge", "s0.plstate", "s1.plstate", "-o", "m.exr"],
+        dir,
+        "max_depth is (none), but s0.plstate has 2",
+    );
+    assert!(!dir.join("m.exr").exists());
+}

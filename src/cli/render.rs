@@ -45,6 +45,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         sampler,
         roulette,
         rr_depth,
+        max_depth,
         microfacet,
         backend: backend_kind,
         isa,
@@ -151,6 +152,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         sampler,
         roulette,
         rr_depth,
+        max_depth,
         microfacet,
         first_pass: first,
         max_passes: target.as_ref().map(|t| t.end),
@@ -344,7 +346,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             _ => format!("{passes} passes"),
         };
         eprintln!(
-            "{strategy} ({sampler} sampler, {roulette} roulette, {microfacet} microfacet) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {}; {} dropped samples; {} paths ended below the surface → {}",
+            "{strategy} ({sampler} sampler, {roulette} roulette, {microfacet} microfacet{}) · {backend_kind} · {} threads: {rendered} in {secs:.2} s (build {:.3} s); rays: {} primary, {} bounce, {} shadow; {:.2} Mray/s; {}; {} dropped samples; {} paths ended below the surface → {}",
+            max_depth.map_or(String::new(), |d| format!(", at most {d} bounces")),
             pool.current_num_threads(),
             build_time.as_secs_f64(),
             rays.primary,

@@ -67,6 +67,11 @@ pub struct RenderArgs {
     /// visible surface is bounce 0). Default 2.
     #[arg(long, value_name = "N")]
     pub rr_depth: Option<u32>,
+    /// Scatter at most N times per path (pbrt's maxdepth): 0 shows only the lights seen
+    /// directly, 1 direct lighting. The light of longer paths is dropped, so the image is
+    /// darker than the converged one. Default: no limit (Russian roulette ends paths).
+    #[arg(long, value_name = "N")]
+    pub max_depth: Option<u32>,
     /// The normal distribution of glossy materials (brdf lines with ks > 0): ggx (the
     /// default), beckmann or phong.
     #[arg(long, value_parser = parse_from_str::<Microfacet>)]
@@ -147,6 +152,7 @@ impl Default for RenderArgs {
             sampler: None,
             roulette: None,
             rr_depth: None,
+            max_depth: None,
             microfacet: None,
             backend: None,
             isa: None,

@@ -92,6 +92,7 @@ pub(super) struct Chosen {
     pub sampler: SamplerKind,
     pub roulette: Roulette,
     pub rr_depth: u32,
+    pub max_depth: Option<u32>,
     pub microfacet: Microfacet,
     pub backend: BackendKind,
     pub isa: Option<Isa>,
@@ -131,6 +132,26 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
     let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
         THROUGHPUT_RR_START
     })?;
+    // A state without the setting was rendered without a limit.
+    let max_depth = match saved {
+        None => args.max_depth,
+        Some(_) => {
+            let saved_depth = setting("max_depth")
+                .map(|s| {
+                    s.parse::<u32>()
+                        .map_err(|e| anyhow::anyhow!("the state's --max-depth setting: {e}"))
+                })
+                .transpose()?;
+            let show = |d: Option<u32>| d.map_or("unlimited".to_string(), |d| d.to_string());
+            match args.max_depth {
+                Some(given) if Some(given) != saved_depth => bail!(
+                    "--max-depth {given} differs from the resumed state's {} (a resumed render keeps its settings)",
+                    show(saved_depth)
+                ),
+                _ => saved_depth,
+            }
+        }
+    };
     let backend_kind = pick(
         "--backend",
         args.backend,
@@ -158,6 +179,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         sampler,
         roulette,
         rr_depth,
+        max_depth,
         microfacet,
         backend: backend_kind,
         isa,

@@ -33,6 +33,8 @@ pub struct PathTracer<'a> {
     roulette: Roulette,
     /// First bounce of throughput roulette.
     rr_depth: u32,
+    /// Most scattering events per path (`u32::MAX`: unlimited).
+    max_depth: u32,
     /// The normal distribution of glossy materials.
     microfacet: Microfacet,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
@@ -57,6 +59,7 @@ impl<'a> PathTracer<'a> {
             strategy,
             roulette,
             rr_depth: super::THROUGHPUT_RR_START,
+            max_depth: u32::MAX,
             microfacet: Microfacet::default(),
             light_of_shape,
         }
@@ -66,6 +69,16 @@ impl<'a> PathTracer<'a> {
     /// visible surface is bounce 0); no effect on the chapter's roulette.
     pub fn with_rr_depth(mut self, rr_depth: u32) -> Self {
         self.rr_depth = rr_depth;
+        self
+    }
+
+    /// The same tracer with paths that scatter at most `max_depth` times (pbrt's
+    /// `maxdepth`: 0 leaves only lights seen directly, 1 direct lighting); `None`, the
+    /// default, leaves Russian roulette alone to end them. A limit drops the light of
+    /// longer paths, so it darkens the image: the estimate is no longer of the converged
+    /// image.
+    pub fn with_max_depth(mut self, max_depth: Option<u32>) -> Self {
+        self.max_depth = max_depth.unwrap_or(u32::MAX);
         self
     }
 
@@ -112,6 +125,10 @@ impl<'a> PathTracer<'a> {
         let mut c = Vec3::ZERO;
         let mut bounce = 0u32;
         loop {
+            // The scattering at this vertex would be event `bounce + 1`.
+            if bounce >= self.max_depth {
+                break;
+            }
             let brdf = mat.brdf(self.microfacet);
             // Explicit light connection.
             match self.strategy {
