@@ -8,11 +8,11 @@
 //! or Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
 #![forbid(unsafe_code)]
 
-use crate::accel::Accel;
+use crate::accel::{Accel, COHERENT_BATCH};
 use crate::film::{Film, LayerSet, SurfaceSample};
 use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
-use crate::math::Vec3;
+use crate::math::{Ray, Vec3};
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -195,9 +195,9 @@ pub fn render_into(
                 };
                 match settings.sampler {
                     SamplerKind::Independent => {
-                        render_row::<IndependentSampler>(&tracer, scene, row)
+                        render_row::<IndependentSampler>(&tracer, accel, scene, row)
                     }
-                    SamplerKind::Sobol => render_row::<SobolSampler>(&tracer, scene, row),
+                    SamplerKind::Sobol => render_row::<SobolSampler>(&tracer, accel, scene, row),
                 }
             })
             .reduce(RayCounts::default, |mut a, b| {
@@ -239,22 +239,48 @@ struct Row<'a> {
     surfaces: Option<&'a mut [SurfaceSample]>,
 }
 
-/// One row of one pass: a jittered camera ray per pixel, one radiance sample each.
-fn render_row<S: Sampler>(tracer: &PathTracer<'_>, scene: &Scene, row: Row<'_>) -> RayCounts {
+/// One row of one pass: a jittered camera ray per pixel, one radiance sample each. The
+/// camera rays of each run of [`COHERENT_BATCH`] pixels are traced together (a packet
+/// on Embree); runs start at the row's first pixel, whatever the thread.
+fn render_row<S: Sampler>(
+    tracer: &PathTracer<'_>,
+    accel: &dyn Accel,
+    scene: &Scene,
+    row: Row<'_>,
+) -> RayCounts {
     let mut rays = RayCounts::default();
     let camera = scene.camera.raster(scene.width, scene.height);
     let mut surfaces = row.surfaces;
-    for (x, out) in row.radiance.iter_mut().enumerate() {
-        let pixel = row.y as u64 * scene.width as u64 + x as u64;
-        let mut sampler = S::start(row.seed, pixel, row.pass as u64);
-        let jitter = sampler.next_2d();
-        let ray = camera.ray(x as u32, row.y, jitter.x, jitter.y);
-        let visible = surfaces.as_deref_mut().map(|s| {
-            s[x] = SurfaceSample::MISS;
-            &mut s[x]
-        });
-        // A non-finite sample is passed on as it is: the film drops and counts it.
-        *out = tracer.radiance(&ray, &mut sampler, &mut rays, visible);
+    let mut hits = [None; COHERENT_BATCH];
+    for (run, outs) in row.radiance.chunks_mut(COHERENT_BATCH).enumerate() {
+        let x0 = run * COHERENT_BATCH;
+        let mut samplers: [Option<S>; COHERENT_BATCH] = std::array::from_fn(|_| None);
+        let mut camera_rays = [Ray::new(Vec3::ZERO, Vec3::Z); COHERENT_BATCH];
+        for (i, (sampler, ray)) in samplers.iter_mut().zip(&mut camera_rays).enumerate() {
+            let x = x0 + i;
+            if i >= outs.len() {
+                break;
+            }
+            let pixel = row.y as u64 * scene.width as u64 + x as u64;
+            let mut s = S::start(row.seed, pixel, row.pass as u64);
+            let jitter = s.next_2d();
+            *ray = camera.ray(x as u32, row.y, jitter.x, jitter.y);
+            *sampler = Some(s);
+        }
+        let n = outs.len();
+        accel.intersect_coherent(&camera_rays[..n], &mut hits[..n]);
+        for (i, out) in outs.iter_mut().enumerate() {
+            let x = x0 + i;
+            let sampler = samplers[i]
+                .as_mut()
+                .expect("a sampler per pixel of the run");
+            let visible = surfaces.as_deref_mut().map(|s| {
+                s[x] = SurfaceSample::MISS;
+                &mut s[x]
+            });
+            // A non-finite sample is passed on as it is: the film drops and counts it.
+            *out = tracer.radiance_from(&camera_rays[i], hits[i], sampler, &mut rays, visible);
+        }
     }
     rays
 }

@@ -40,6 +40,9 @@ pub enum AccelError {
     TooDeep(String),
 }
 
+/// The most rays [`Accel::intersect_coherent`] takes at once.
+pub const COHERENT_BATCH: usize = 8;
+
 /// A ray-query backend over one scene.
 ///
 /// Rays that are not [`Ray::is_valid`] (NaN or zero direction, negative `tmin`, empty
@@ -52,6 +55,17 @@ pub trait Accel: Send + Sync {
 
     /// The closest hit with `t` in `[ray.tmin, ray.tmax)`.
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
+
+    /// [`Accel::intersect`] of each of up to [`COHERENT_BATCH`] rays that start close
+    /// together and point in similar directions (the camera rays of neighbouring pixels):
+    /// `hits[i]` for `rays[i]`. A backend may trace them as one packet (Embree does); the
+    /// default asks one ray at a time. Results are a function of the batch alone, so a
+    /// caller that batches the same rays the same way gets the same bits.
+    fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        for (ray, hit) in rays.iter().zip(hits) {
+            *hit = self.intersect(ray);
+        }
+    }
 
     /// True when anything is hit with `t` in `[ray.tmin, ray.tmax)`.
     fn occluded(&self, ray: &Ray) -> bool;

@@ -19,7 +19,7 @@ use crate::light::{Light, geometry_factor};
 use crate::material::{Brdf, Microfacet};
 use crate::math::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
-use crate::scene::{Scene, SphereLight, SurfacePoint};
+use crate::scene::{Hit, Scene, SphereLight, SurfacePoint};
 
 /// Shadow rays stop this fraction short of the light point so that the light's own
 /// surface, which the ray reaches at `t ≈ 1`, never counts as a blocker.
@@ -104,8 +104,23 @@ impl<'a> PathTracer<'a> {
         counts: &mut RayCounts,
         visible: Option<&mut SurfaceSample>,
     ) -> Vec3 {
+        let hit = self.accel.intersect(ray);
+        self.radiance_from(ray, hit, sampler, counts, visible)
+    }
+
+    /// [`Self::radiance`] along `ray` whose closest hit, `hit`, the caller has already
+    /// asked the backend for (the camera rays of neighbouring pixels are traced
+    /// together, [`Accel::intersect_coherent`]).
+    pub fn radiance_from<S: Sampler>(
+        &self,
+        ray: &Ray,
+        hit: Option<Hit>,
+        sampler: &mut S,
+        counts: &mut RayCounts,
+        visible: Option<&mut SurfaceSample>,
+    ) -> Vec3 {
         counts.primary += 1;
-        let Some(hit) = self.accel.intersect(ray) else {
+        let Some(hit) = hit else {
             return Vec3::ZERO;
         };
         let mut p = self.scene.surface(ray, &hit);

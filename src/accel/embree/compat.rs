@@ -3,6 +3,7 @@
 //! | | Embree 3 | Embree 4 |
 //! |---|---|---|
 //! | closest hit | `rtcIntersect1(scene, context, rayhit)` | `rtcIntersect1(scene, rayhit, args)` |
+//! | 8 coherent closest hits | `rtcIntersect8(valid, scene, context, rayhit8)`, coherent context flag | `rtcIntersect8(valid, scene, rayhit8, args)`, coherent query flag |
 //! | any hit | `rtcOccluded1(scene, context, ray)` | `rtcOccluded1(scene, ray, args)` |
 //! | per-query state | `RTCIntersectContext` (`rtcInitIntersectContext`) | `RTCIntersectArguments` / `RTCOccludedArguments` pointing to an `RTCRayQueryContext` |
 //! | user-geometry callback `context` | `*mut RTCIntersectContext` | `*mut RTCRayQueryContext` |
@@ -48,6 +49,40 @@ pub unsafe fn intersect1(scene: sys::RTCScene, rayhit: &mut sys::RTCRayHit) {
             sys::rtcInitIntersectArguments(&mut args);
             args.context = &mut ctx;
             sys::rtcIntersect1(scene, rayhit, &mut args);
+        }
+    }
+}
+
+/// `rtcIntersect8` with a coherent query context: the closest hits of the lanes of
+/// `rayhit` whose `valid` entry is -1.
+///
+/// # Safety
+/// `scene` must be a live, committed scene.
+#[inline]
+pub unsafe fn intersect8(scene: sys::RTCScene, valid: &[i32; 8], rayhit: &mut sys::RTCRayHit8) {
+    #[cfg(embree3)]
+    {
+        let mut ctx = sys::RTCIntersectContext::default();
+        // SAFETY: `ctx` is a live local; `scene` is committed (caller); `valid` has the 8
+        // lanes the call reads; `rayhit` is a valid exclusive reference with the 32-byte
+        // alignment bindgen gives `RTCRayHit8`.
+        unsafe {
+            sys::rtcInitIntersectContext(&mut ctx);
+            ctx.flags = sys::RTCIntersectContextFlags::RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            sys::rtcIntersect8(valid.as_ptr(), scene, &mut ctx, rayhit);
+        }
+    }
+    #[cfg(embree4)]
+    {
+        let mut ctx = sys::RTCRayQueryContext::default();
+        let mut args = sys::RTCIntersectArguments::default();
+        // SAFETY: as in `intersect1`; `valid` has the 8 lanes the call reads.
+        unsafe {
+            sys::rtcInitRayQueryContext(&mut ctx);
+            sys::rtcInitIntersectArguments(&mut args);
+            args.context = &mut ctx;
+            args.flags = sys::RTCRayQueryFlags::RTC_RAY_QUERY_FLAG_COHERENT;
+            sys::rtcIntersect8(valid.as_ptr(), scene, rayhit, &mut args);
         }
     }
 }

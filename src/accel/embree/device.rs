@@ -152,6 +152,16 @@ impl Device {
         )
     }
 
+    /// Whether the library traces packets of 8 rays with native 8-wide kernels (on a
+    /// device pinned to SSE it would emulate them).
+    pub(crate) fn native_ray8(&self) -> bool {
+        // SAFETY: `raw` is a live device; the property is a plain integer.
+        unsafe {
+            sys::rtcGetDeviceProperty(self.raw(), sys::RTC_DEVICE_PROPERTY_NATIVE_RAY8_SUPPORTED)
+                != 0
+        }
+    }
+
     /// Whether the library was built with ray masks (`EMBREE_RAY_MASK`): without them
     /// Embree ignores geometry masks.
     pub(crate) fn ray_masks(&self) -> bool {
@@ -331,6 +341,12 @@ impl Scene {
     pub(crate) fn intersect1(&self, rayhit: &mut sys::RTCRayHit) {
         // SAFETY: the scene is committed and live; `rayhit` is a valid, aligned ray/hit.
         unsafe { compat::intersect1(self.raw.as_ptr(), rayhit) }
+    }
+
+    /// Closest hits of the lanes of `rayhit` marked -1 in `valid`.
+    pub(crate) fn intersect8(&self, valid: &[i32; 8], rayhit: &mut sys::RTCRayHit8) {
+        // SAFETY: the scene is committed and live; `rayhit` is a valid, aligned packet.
+        unsafe { compat::intersect8(self.raw.as_ptr(), valid, rayhit) }
     }
 
     /// Any hit of `ray`: on return `ray.tfar == -inf` when something was hit.

@@ -29,7 +29,7 @@ mod tests;
 
 use device::{Device, Geometry, Scene, SceneBuilder};
 
-use super::{Accel, AccelError, Hit};
+use super::{Accel, AccelError, COHERENT_BATCH, Hit};
 use crate::math::Ray;
 use crate::scene::{Mesh, Shape};
 use callbacks::UserShape;
@@ -160,6 +160,9 @@ pub struct EmbreeAccel {
     scene: Scene,
     /// For each geometry id, its own mask bit (0: it has none and is never skipped).
     own_mask: Box<[u32]>,
+    /// Whether [`Accel::intersect_coherent`] traces packets (the library has native
+    /// 8-wide kernels for the device's instruction set).
+    packets: bool,
     /// The user geometries' data; Embree holds pointers into this boxed slice, whose
     /// elements never move. Never read from Rust, only kept alive.
     #[allow(dead_code)]
@@ -192,6 +195,7 @@ impl EmbreeAccel {
             })
             .collect();
         let device = Device::new(config)?;
+        let packets = device.native_ray8();
         let mut own_mask = vec![0u32; shapes.len()].into_boxed_slice();
         if device.ray_masks() {
             for (bit, &g) in skippable
@@ -228,6 +232,7 @@ impl EmbreeAccel {
         Ok(EmbreeAccel {
             scene,
             own_mask,
+            packets,
             user,
         })
     }
@@ -368,6 +373,51 @@ impl Accel for EmbreeAccel {
             u: h.u,
             v: h.v,
         })
+    }
+
+    fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert!(
+            rays.len() <= COHERENT_BATCH && hits.len() == rays.len(),
+            "batch size"
+        );
+        if !self.packets {
+            for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
+                *hit = self.intersect(ray);
+            }
+            return;
+        }
+        // Lanes past the batch, and rays Embree must not see, stay invalid (0); their
+        // fields are never read.
+        let mut valid = [0i32; 8];
+        let mut rh = sys::RTCRayHit8::default();
+        for (i, ray) in rays.iter().enumerate() {
+            if !ray.is_valid() || !in_embree_range(ray) {
+                continue;
+            }
+            valid[i] = -1;
+            let r = &mut rh.ray;
+            (r.org_x[i], r.org_y[i], r.org_z[i]) = (ray.origin.x, ray.origin.y, ray.origin.z);
+            (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
+            (r.tnear[i], r.tfar[i], r.time[i]) = (ray.tmin, ray.tmax, 0.0);
+            (r.mask[i], r.id[i], r.flags[i]) = (u32::MAX, 0, 0);
+            rh.hit.geomID[i] = sys::RTC_INVALID_GEOMETRY_ID;
+            rh.hit.primID[i] = sys::RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][i] = sys::RTC_INVALID_GEOMETRY_ID;
+        }
+        if valid.iter().any(|&v| v != 0) {
+            self.scene.intersect8(&valid, &mut rh);
+        }
+        for (i, (ray, hit)) in rays.iter().zip(hits.iter_mut()).enumerate() {
+            let (g, t) = (rh.hit.geomID[i], rh.ray.tfar[i]);
+            *hit =
+                (valid[i] != 0 && g != sys::RTC_INVALID_GEOMETRY_ID && t < ray.tmax).then(|| Hit {
+                    t,
+                    geom: g,
+                    prim: rh.hit.primID[i],
+                    u: rh.hit.u[i],
+                    v: rh.hit.v[i],
+                });
+        }
     }
 
     fn occluded(&self, ray: &Ray) -> bool {

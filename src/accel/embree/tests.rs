@@ -156,19 +156,23 @@ fn invalid_rays_miss() {
 fn interval_is_half_open() {
     let a = build(&[square(1.0), sphere(Vec3::new(0.5, 0.5, 5.0), 1.0)]);
     let o = Vec3::new(0.5, 0.25, 0.0);
-    // Triangle at t = 1 exactly (exact in floats).
+    // The triangle at t = 1. Embree's kernels round t by an ULP or so, differently per
+    // machine and instruction set (0.99999994 on some AVX2 machines, 1.0 on others), so the interval is
+    // checked at the t Embree reports, as for the sphere below.
     let seg = |tmin: f32, tmax: f32| Ray::segment(o, Vec3::Z, tmin, tmax);
-    assert_eq!(a.intersect(&seg(0.0, 1.0)), None);
-    assert!(!a.occluded(&seg(0.0, 1.0)));
+    let t0 = a.intersect(&seg(0.0, 2.0)).expect("triangle").t;
+    assert!((t0 - 1.0).abs() <= 2.0 * f32::EPSILON, "t {t0}");
+    assert_eq!(a.intersect(&seg(0.0, t0)), None);
+    assert!(!a.occluded(&seg(0.0, t0)));
     assert_eq!(
-        a.intersect(&seg(0.0, 1.0f32.next_up())).map(|h| h.geom),
+        a.intersect(&seg(0.0, t0.next_up())).map(|h| h.geom),
         Some(0)
     );
-    assert!(a.occluded(&seg(0.0, 1.0f32.next_up())));
-    assert_eq!(a.intersect(&seg(1.0, 2.0)).map(|h| h.t), Some(1.0));
-    assert!(a.occluded(&seg(1.0, 2.0)));
+    assert!(a.occluded(&seg(0.0, t0.next_up())));
+    assert_eq!(a.intersect(&seg(t0, 2.0)).map(|h| h.t), Some(t0));
+    assert!(a.occluded(&seg(t0, 2.0)));
     // Past the triangle, the sphere (t ≈ 4.03), then its far side.
-    let h = a.intersect(&seg(1.0f32.next_up(), 100.0)).expect("sphere");
+    let h = a.intersect(&seg(t0.next_up(), 100.0)).expect("sphere");
     assert_eq!(h.geom, 1);
     let near = h.t;
     assert!(a.intersect(&seg(1.5, near)).is_none());
@@ -437,4 +441,61 @@ fn the_library_runs_the_major_version_of_the_headers() {
         sys::EMBREE_MAJOR,
         "Embree {major}.{minor} at run time"
     );
+}
+
+#[test]
+fn coherent_batches_find_what_single_rays_find() {
+    // The bundled scene's camera rays, run by run of 8 pixels along each row as the
+    // renderer traces them, with a short last run and rays Embree must not see mixed in.
+    let scene = crate::scene::bundled_test_scene().scene;
+    let accel = EmbreeAccel::build(&scene).expect("build");
+    assert!(accel.packets || !Device::new(None).unwrap().native_ray8());
+    let (w, h) = (61u32, 45u32);
+    let camera = scene.camera.raster(w, h);
+    let (mut rays_seen, mut same_hit, mut worst_t, mut worst_uv) = (0, 0, 0.0f32, 0.0f32);
+    let mut jitter = SplitMix(7);
+    for y in (0..h).flat_map(|y| [y; 4]) {
+        let row: Vec<Ray> = (0..w)
+            .map(|x| camera.ray(x, y, jitter.next(), jitter.next()))
+            .collect();
+        for (k, run) in row.chunks(COHERENT_BATCH).enumerate() {
+            let mut run = run.to_vec();
+            if k == 2 {
+                run[3].dir = Vec3::new(f32::NAN, 0.0, 1.0);
+                run[5].origin.x = 1e30;
+            }
+            let mut hits = vec![None; run.len()];
+            accel.intersect_coherent(&run, &mut hits);
+            for (ray, hit) in run.iter().zip(&hits) {
+                let single = accel.intersect(ray);
+                rays_seen += 1;
+                assert_eq!(
+                    hit.is_some(),
+                    single.is_some(),
+                    "hit or miss differs: {ray:?}"
+                );
+                if let (Some(a), Some(b)) = (hit, single) {
+                    if (a.geom, a.prim) == (b.geom, b.prim) {
+                        same_hit += 1;
+                        worst_t = worst_t.max((a.t - b.t).abs() / b.t);
+                        worst_uv = worst_uv.max((a.u - b.u).abs()).max((a.v - b.v).abs());
+                    }
+                } else {
+                    same_hit += 1;
+                }
+            }
+        }
+    }
+    // Packet and single-ray kernels may round differently, so a ray through a shared edge
+    // could name the neighbouring triangle (none of these does; a render's 16 passes at
+    // 400×300 differ in 4 pixels); anything else is the same primitive at the same
+    // distance to a few ULPs (measured: the same bits).
+    println!(
+        "{same_hit} of {rays_seen} rays hit the same primitive; t differs by ≤ {worst_t:e}, u and v by ≤ {worst_uv:e}"
+    );
+    assert!(
+        same_hit as f64 >= 0.999 * rays_seen as f64,
+        "{same_hit} of {rays_seen}"
+    );
+    assert!(worst_t < 1e-5, "relative t difference {worst_t}");
 }
