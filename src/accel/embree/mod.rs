@@ -52,8 +52,9 @@ const BUILD_QUALITY: sys::RTCBuildQuality = sys::RTC_BUILD_QUALITY_MEDIUM;
 /// reduce arithmetic accuracy. Without it the bundled scene's render executes 5.2 %
 /// fewer instructions (callgrind, 80×60, 4 passes, one thread: 239.5 M → 226.9 M) and
 /// takes about 10 % less CPU time, and the backend agreement test passes, but
-/// `interval_is_half_open` fails: a ray whose `tmin` is exactly the `t` of a triangle
-/// (an axis-aligned square at t = 1) misses it, so `[tmin, tmax)` is no longer kept.
+/// `interval_is_half_open` fails: the occlusion and closest-hit kernels then round `t`
+/// differently, so a segment ending one ULP past the `t` the closest hit reports for a
+/// triangle is not occluded by it, and the two queries disagree about `[tmin, tmax)`.
 const SCENE_FLAGS: sys::RTCSceneFlags = sys::RTCSceneFlags::RTC_SCENE_FLAG_ROBUST;
 
 /// [`EmbreeAccel::build`] on a device pinned to `isa` (`None`: Embree's choice).
