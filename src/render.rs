@@ -256,18 +256,16 @@ fn render_row<S: Sampler>(
         let x0 = run * COHERENT_BATCH;
         let mut samplers: [Option<S>; COHERENT_BATCH] = std::array::from_fn(|_| None);
         let mut camera_rays = [Ray::new(Vec3::ZERO, Vec3::Z); COHERENT_BATCH];
-        for (i, (sampler, ray)) in samplers.iter_mut().zip(&mut camera_rays).enumerate() {
+        let n = outs.len();
+        let lanes = samplers.iter_mut().zip(&mut camera_rays).take(n);
+        for (i, (sampler, ray)) in lanes.enumerate() {
             let x = x0 + i;
-            if i >= outs.len() {
-                break;
-            }
             let pixel = row.y as u64 * scene.width as u64 + x as u64;
             let mut s = S::start(row.seed, pixel, row.pass as u64);
             let jitter = s.next_2d();
             *ray = camera.ray(x as u32, row.y, jitter.x, jitter.y);
             *sampler = Some(s);
         }
-        let n = outs.len();
         accel.intersect_coherent(&camera_rays[..n], &mut hits[..n]);
         for (i, out) in outs.iter_mut().enumerate() {
             let x = x0 + i;
