@@ -316,3 +316,33 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         fails(&[&["render"][..], args].concat(), dir, needle);
     }
 }
+
+#[test]
+fn the_stats_mean_variance_is_the_variance_layers_mean() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    render(
+        dir,
+        &["--aov", "variance", "--stats", "s.json", "-o", "v.exr"],
+    );
+    let stated = json(&dir.join("s.json"))["error_estimate"]["mean_variance"]
+        .as_f64()
+        .unwrap();
+    let image = exr::prelude::read_all_flat_layers_from_file(dir.join("v.exr")).unwrap();
+    let (mut sum, mut n) = (0.0f64, 0usize);
+    for ch in &image.layer_data[0].channel_data.list {
+        if ch.name.to_string().starts_with("variance.") {
+            for v in ch.sample_data.values_as_f32() {
+                sum += f64::from(v);
+                n += 1;
+            }
+        }
+    }
+    assert_eq!(n, 3 * 40 * 30);
+    let mean = sum / n as f64;
+    // The layer holds f32s of the same per-pixel values the stats average.
+    assert!(
+        stated > 0.0 && (mean - stated).abs() <= 1e-6 * stated,
+        "{mean} vs {stated}"
+    );
+}

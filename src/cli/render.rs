@@ -284,7 +284,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         settings_map.insert("threads".into(), pool.current_num_threads().to_string());
         RenderStats {
             schema: SCHEMA,
-            version: 2,
+            version: 3,
             pathlight_version: env!("CARGO_PKG_VERSION"),
             scene: SceneStats {
                 path: scene_name(scene_path.as_deref()),

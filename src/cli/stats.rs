@@ -1,11 +1,11 @@
 //! `render --stats FILE.json`: what a render did, for scripts and farm dashboards.
 //!
-//! Schema `pathlight-render-stats`, version 2 (fields may be added in later versions,
+//! Schema `pathlight-render-stats`, version 3 (fields may be added in later versions,
 //! never renamed or removed):
 //!
 //! | field | meaning |
 //! |---|---|
-//! | `schema`, `version` | `"pathlight-render-stats"`, `2` |
+//! | `schema`, `version` | `"pathlight-render-stats"`, `3` |
 //! | `pathlight_version` | the binary's version |
 //! | `scene` | `path` (or `bundled`), `shapes`, `triangles`, `lights`, `width`, `height` |
 //! | `settings` | the image-changing settings as in a state header, plus `backend`, `seed`, `threads` |
@@ -17,7 +17,7 @@
 //! | `dropped_samples`, `paths_below_surface` | as in the summary line |
 //! | `first_dropped` | `[column, row from the top, pass]` or `null` |
 //! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
-//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2) |
+//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2); `mean_variance`, the `variance` layer's mean over pixels and channels (version 3) |
 //! | `outputs`, `state` | the files written (layer files included), the state |
 
 use std::collections::BTreeMap;
@@ -96,6 +96,8 @@ pub struct ErrorStats {
     pub pixels: u64,
     /// The luminance floor: 1 % of the image's mean luminance.
     pub luminance_floor: f64,
+    /// The mean over pixels and channels of the estimated variance of a pixel's mean.
+    pub mean_variance: f64,
 }
 
 impl From<film::ErrorEstimate> for ErrorStats {
@@ -104,6 +106,7 @@ impl From<film::ErrorEstimate> for ErrorStats {
             relative_standard_error: e.relative,
             pixels: e.pixels,
             luminance_floor: e.floor,
+            mean_variance: e.mean_variance,
         }
     }
 }

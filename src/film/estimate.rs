@@ -35,6 +35,10 @@ pub struct ErrorEstimate {
     pub pixels: u64,
     /// The luminance floor that was applied.
     pub floor: f64,
+    /// The mean, over every pixel with an estimate and its three channels, of the
+    /// estimated variance of the pixel's mean: the `variance` layer's average, the
+    /// absolute counterpart of `relative` (what adds up over the parts of an image).
+    pub mean_variance: f64,
 }
 
 /// `Σ w_g² (m_g − m)² / (1 − Σ w_g²)` of group sums `s` and counts `n`, or `None` with
@@ -109,20 +113,21 @@ impl Film {
     /// The image's mean relative standard error (see [`ErrorEstimate`]); `None` before two
     /// error groups hold samples or when no pixel is above the floor.
     pub fn error_estimate(&self) -> Option<ErrorEstimate> {
-        // One walk over the film: each pixel's variance and mean luminance together.
-        let known: Vec<(f64, f64)> = self
-            .pixel_variances()
-            .into_iter()
-            .flatten()
-            .map(|(_, v, m)| (v, m))
-            .collect();
+        // One walk over the film: each pixel's variances and mean luminance together.
+        let known: Vec<([f64; 3], f64, f64)> =
+            self.pixel_variances().into_iter().flatten().collect();
         if known.is_empty() {
             return None;
         }
-        let image_mean = known.iter().map(|&(_, m)| m).sum::<f64>() / known.len() as f64;
+        let mean_variance = known
+            .iter()
+            .map(|(rgb, _, _)| rgb.iter().sum::<f64>())
+            .sum::<f64>()
+            / (3 * known.len()) as f64;
+        let image_mean = known.iter().map(|&(_, _, m)| m).sum::<f64>() / known.len() as f64;
         let floor = RELATIVE_ERROR_FLOOR * image_mean;
         let (mut sum, mut pixels) = (0.0, 0u64);
-        for &(v, m) in &known {
+        for &(_, v, m) in &known {
             if m > 0.0 && m >= floor {
                 sum += v / (m * m);
                 pixels += 1;
@@ -132,6 +137,7 @@ impl Film {
             relative: (sum / pixels as f64).sqrt(),
             pixels,
             floor,
+            mean_variance,
         })
     }
 }
@@ -198,6 +204,7 @@ mod tests {
             "{e:?}"
         );
         assert_eq!(e.pixels, 1);
+        assert!((e.mean_variance - 5.0 / 12.0).abs() < 1e-9, "{e:?}");
         let mut one = Film::new(1, 1);
         one.add_pass(0, &[Vec3::ONE], None);
         assert!(one.variance_image().data[0][0].is_nan());
