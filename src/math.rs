@@ -190,8 +190,8 @@ mod tests {
 
     #[test]
     fn sin_cos_2pi_matches_libm_over_the_unit_interval() {
-        // Every 2^-20 step of [0, 1) and the last float below 1: the polynomials' error
-        // bound (4e-7) plus rounding.
+        // Every 2^-20 step of [0, 1) and the last float below 1, against f64: the
+        // documented bound (measured: 3.65e-7).
         let mut worst = 0.0f64;
         for u in (0..1u32 << 20)
             .map(|k| k as f32 / (1u32 << 20) as f32)
@@ -201,6 +201,6 @@ mod tests {
             let (es, ec) = (std::f64::consts::TAU * u as f64).sin_cos();
             worst = worst.max((s as f64 - es).abs()).max((c as f64 - ec).abs());
         }
-        assert!(worst < 6e-7, "largest error {worst:e}");
+        assert!(worst < 4e-7, "largest error {worst:e}");
     }
 }

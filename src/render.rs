@@ -251,11 +251,12 @@ fn render_row<S: Sampler>(
     let mut rays = RayCounts::default();
     let camera = scene.camera.raster(scene.width, scene.height);
     let mut surfaces = row.surfaces;
+    // Each run fills the first `n` lanes of these before reading them.
     let mut hits = [None; COHERENT_BATCH];
+    let mut samplers: [Option<S>; COHERENT_BATCH] = std::array::from_fn(|_| None);
+    let mut camera_rays = [Ray::new(Vec3::ZERO, Vec3::Z); COHERENT_BATCH];
     for (run, outs) in row.radiance.chunks_mut(COHERENT_BATCH).enumerate() {
         let x0 = run * COHERENT_BATCH;
-        let mut samplers: [Option<S>; COHERENT_BATCH] = std::array::from_fn(|_| None);
-        let mut camera_rays = [Ray::new(Vec3::ZERO, Vec3::Z); COHERENT_BATCH];
         let n = outs.len();
         let lanes = samplers.iter_mut().zip(&mut camera_rays).take(n);
         for (i, (sampler, ray)) in lanes.enumerate() {

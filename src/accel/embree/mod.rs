@@ -346,6 +346,19 @@ fn embree_ray(ray: &Ray, tfar: f32, mask: u32) -> sys::RTCRay {
     }
 }
 
+/// The hit Embree reported for `ray` (geometry `geom`, or none), kept when its `t` is
+/// inside the ray's half-open interval (Embree's own is closed at `tfar`).
+#[inline]
+fn hit_in(ray: &Ray, t: f32, geom: u32, prim: u32, u: f32, v: f32) -> Option<Hit> {
+    (geom != sys::RTC_INVALID_GEOMETRY_ID && t < ray.tmax).then_some(Hit {
+        t,
+        geom,
+        prim,
+        u,
+        v,
+    })
+}
+
 impl Accel for EmbreeAccel {
     fn build(scene: &crate::scene::Scene) -> Result<Self, AccelError> {
         EmbreeAccel::with_config(&scene.shapes, &light_shapes(scene), None, BUILD_QUALITY)
@@ -366,14 +379,7 @@ impl Accel for EmbreeAccel {
         rayhit.hit.instID.fill(sys::RTC_INVALID_GEOMETRY_ID);
         self.scene.intersect1(&mut rayhit);
         let h = &rayhit.hit;
-        let t = rayhit.ray.tfar;
-        (h.geomID != sys::RTC_INVALID_GEOMETRY_ID && t < ray.tmax).then_some(Hit {
-            t,
-            geom: h.geomID,
-            prim: h.primID,
-            u: h.u,
-            v: h.v,
-        })
+        hit_in(ray, rayhit.ray.tfar, h.geomID, h.primID, h.u, h.v)
     }
 
     fn intersect_coherent(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
@@ -409,15 +415,19 @@ impl Accel for EmbreeAccel {
             self.scene.intersect8(&valid, &mut rh);
         }
         for (i, (ray, hit)) in rays.iter().zip(hits.iter_mut()).enumerate() {
-            let (g, t) = (rh.hit.geomID[i], rh.ray.tfar[i]);
-            *hit =
-                (valid[i] != 0 && g != sys::RTC_INVALID_GEOMETRY_ID && t < ray.tmax).then(|| Hit {
-                    t,
-                    geom: g,
-                    prim: rh.hit.primID[i],
-                    u: rh.hit.u[i],
-                    v: rh.hit.v[i],
-                });
+            let h = &rh.hit;
+            *hit = (valid[i] != 0)
+                .then(|| {
+                    hit_in(
+                        ray,
+                        rh.ray.tfar[i],
+                        h.geomID[i],
+                        h.primID[i],
+                        h.u[i],
+                        h.v[i],
+                    )
+                })
+                .flatten();
         }
     }
 

@@ -157,8 +157,8 @@ fn interval_is_half_open() {
     let a = build(&[square(1.0), sphere(Vec3::new(0.5, 0.5, 5.0), 1.0)]);
     let o = Vec3::new(0.5, 0.25, 0.0);
     // The triangle at t = 1. Embree's kernels round t by an ULP or so, differently per
-    // machine and instruction set (0.99999994 on some AVX2 machines, 1.0 on others), so the interval is
-    // checked at the t Embree reports, as for the sphere below.
+    // machine and instruction set (0.99999994 on some AVX2 machines, 1.0 on others), so
+    // the interval is checked at the t Embree reports, as for the sphere below.
     let seg = |tmin: f32, tmax: f32| Ray::segment(o, Vec3::Z, tmin, tmax);
     let t0 = a.intersect(&seg(0.0, 2.0)).expect("triangle").t;
     assert!((t0 - 1.0).abs() <= 2.0 * f32::EPSILON, "t {t0}");
@@ -498,4 +498,5 @@ fn coherent_batches_find_what_single_rays_find() {
         "{same_hit} of {rays_seen}"
     );
     assert!(worst_t < 1e-5, "relative t difference {worst_t}");
+    assert!(worst_uv < 1e-5, "u or v difference {worst_uv}");
 }
