@@ -127,7 +127,7 @@ impl Film {
     /// Adds pass number `pass`: `width * height` samples, row-major, `y = 0` (bottom) first,
     /// with their first visible surfaces when the film records the surface layers.
     ///
-    /// A sample with a NaN, infinite or too large ([`MAX_SAMPLE`]) channel is dropped: it is
+    /// A sample with a NaN, infinite or too large ([`MAX_SAMPLE`](super::sums::MAX_SAMPLE)) channel is dropped: it is
     /// not added (nor its surface), and that pixel's mean is taken over its remaining
     /// samples. Returns how many samples were dropped.
     ///

@@ -1,6 +1,7 @@
 use super::*;
 use crate::accel::brute::BruteAccel;
-use crate::math::Vec3;
+use crate::accel::{Accel, COHERENT_BATCH};
+use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, CylinderPart, Sphere};
 
 fn build(shapes: &[Shape]) -> EmbreeAccel {
