@@ -39,18 +39,33 @@ pub unsafe fn intersect1(scene: sys::RTCScene, rayhit: &mut sys::RTCRayHit) {
         }
     }
     #[cfg(embree4)]
-    {
-        let mut ctx = sys::RTCRayQueryContext::default();
-        let mut args = sys::RTCIntersectArguments::default();
-        // SAFETY: `ctx` and `args` are live locals for the whole call (`args.context`
-        // points to `ctx`); `scene` is committed (caller); `rayhit` is valid.
-        unsafe {
-            sys::rtcInitRayQueryContext(&mut ctx);
-            sys::rtcInitIntersectArguments(&mut args);
-            args.context = &mut ctx;
-            sys::rtcIntersect1(scene, rayhit, &mut args);
-        }
+    // SAFETY: `args` is live for the call; `scene` is committed (caller); `rayhit` is valid.
+    with_intersect_args(None, |args| unsafe {
+        sys::rtcIntersect1(scene, rayhit, args)
+    });
+}
+
+/// Runs `query` with Embree 4 intersect arguments, initialised, their `context` a fresh
+/// query context that lives as long as the call, and their flags `flags` (`None`: the
+/// default, incoherent).
+#[cfg(embree4)]
+#[inline(always)]
+fn with_intersect_args(
+    flags: Option<sys::RTCRayQueryFlags>,
+    query: impl FnOnce(&mut sys::RTCIntersectArguments),
+) {
+    let mut ctx = sys::RTCRayQueryContext::default();
+    let mut args = sys::RTCIntersectArguments::default();
+    // SAFETY: both are live, exclusively borrowed locals.
+    unsafe {
+        sys::rtcInitRayQueryContext(&mut ctx);
+        sys::rtcInitIntersectArguments(&mut args);
     }
+    args.context = &mut ctx;
+    if let Some(f) = flags {
+        args.flags = f;
+    }
+    query(&mut args);
 }
 
 /// `rtcIntersect8` with a coherent query context: the closest hits of the lanes of
@@ -73,18 +88,11 @@ pub unsafe fn intersect8(scene: sys::RTCScene, valid: &[i32; 8], rayhit: &mut sy
         }
     }
     #[cfg(embree4)]
-    {
-        let mut ctx = sys::RTCRayQueryContext::default();
-        let mut args = sys::RTCIntersectArguments::default();
+    with_intersect_args(
+        Some(sys::RTCRayQueryFlags::RTC_RAY_QUERY_FLAG_COHERENT),
         // SAFETY: as in `intersect1`; `valid` has the 8 lanes the call reads.
-        unsafe {
-            sys::rtcInitRayQueryContext(&mut ctx);
-            sys::rtcInitIntersectArguments(&mut args);
-            args.context = &mut ctx;
-            args.flags = sys::RTCRayQueryFlags::RTC_RAY_QUERY_FLAG_COHERENT;
-            sys::rtcIntersect8(valid.as_ptr(), scene, rayhit, &mut args);
-        }
-    }
+        |args| unsafe { sys::rtcIntersect8(valid.as_ptr(), scene, rayhit, args) },
+    );
 }
 
 /// `rtcOccluded1` with a default (incoherent) query context.
