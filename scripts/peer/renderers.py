@@ -3,6 +3,7 @@ independent seeds, into numpy arrays (K, H, W, 3) of linear radiance, top row fi
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import tempfile
@@ -38,9 +39,11 @@ def read_exr(path):
 
 
 def pathlight(binary, scene_path, spp, seeds, threads=None, width=None, height=None, text=None,
-              extra=()):
+              extra=(), render_seconds=None):
     """Renders `scene_path` (or the scene `text`, written beside nothing: mesh paths in it
-    must be absolute) once per seed. Returns (images, seconds per render)."""
+    must be absolute) once per seed. Returns (images, wall seconds per render); a list
+    given as `render_seconds` also gets each render's pass time (from --stats: the
+    render alone, without start-up, scene loading and BVH build)."""
     images, seconds = [], []
     with tempfile.TemporaryDirectory(prefix="peer-pl-") as tmp:
         if text is not None:
@@ -58,12 +61,18 @@ def pathlight(binary, scene_path, spp, seeds, threads=None, width=None, height=N
             if height:
                 cmd += ["--height", str(height)]
             cmd += list(extra)
+            stats_file = os.path.join(tmp, f"seed{seed}.json")
+            if render_seconds is not None:
+                cmd += ["--stats", stats_file]
             t0 = time.perf_counter()
             r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
             seconds.append(time.perf_counter() - t0)
             if r.returncode != 0:
                 raise RuntimeError(f"{' '.join(cmd)} failed ({r.returncode}):\n{r.stderr}")
             images.append(read_exr(out))
+            if render_seconds is not None:
+                with open(stats_file, encoding="utf-8") as f:
+                    render_seconds.append(float(json.load(f)["seconds"]["render"]))
     return np.stack(images), seconds
 
 

@@ -49,6 +49,9 @@ def main():
     ap.add_argument("--no-planted", action="store_true", help="skip the self-check")
     ap.add_argument("--planted-only", action="store_true", help="run only the self-check")
     ap.add_argument("--out", help="write the mean images and z maps of each scene here (.npz)")
+    ap.add_argument("--null", action="store_true",
+                    help="check the null distribution instead: each renderer against itself over "
+                    "disjoint seed sets (2 K seeds each); prints the tail counts, fails nothing")
     args = ap.parse_args()
 
     if not os.access(args.pathlight, os.X_OK):
@@ -57,6 +60,9 @@ def main():
     print(f"pathlight: {args.pathlight}")
     print(f"mitsuba {renderers.mitsuba().__version__} ({args.variant}); test level {ALPHA:g} "
           "per test and scene (extreme block, count of |z|>3)")
+
+    if args.null:
+        return null_check(args)
 
     passed = failed = 0
     cache = {}
@@ -118,6 +124,41 @@ def run_scene(args, name, path, size, spp, k, block, cache, text=None, key=None)
         np.savez_compressed(os.path.join(args.out, f"{tag}.npz"), pathlight=a.mean(0),
                             mitsuba=b.mean(0), z_lum=r["z_lum"], diff_lum=r["diff_lum"])
     return r
+
+
+def null_check(args):
+    """Each renderer against itself, seeds 0..K-1 against K..2K-1: under the null every
+    block's p is uniform, so |z| > 2 and |z| > 3 hold for 4.55 % and 0.27 % of blocks."""
+    tails = {"pathlight": [], "mitsuba": []}
+    for name, path, size, spp, k, block in SCENES:
+        if args.only and name not in args.only:
+            continue
+        spp = max(1, round(spp * args.spp_scale))
+        k = args.seeds or k
+        full = os.path.join(ROOT, path)
+        scene = scn.parse(full)
+        w, h = size if size else (scene.width, scene.height)
+        seeds = list(range(2 * k))
+        a, _ = renderers.pathlight(args.pathlight, full, spp, seeds, args.threads, w, h)
+        d = to_mitsuba.scene_dict(scene, renderers.mitsuba(), spp, w, h)
+        b, _, _ = renderers.mitsuba_render(d, spp, seeds, args.threads)
+        print()
+        for label, x in (("pathlight", a), ("mitsuba", b)):
+            r = stats.compare(x[:k], x[k:], block=block, alpha=ALPHA)
+            zl = r["z_lum"].ravel()
+            tails[label].append(zl)
+            print(f"{name}: {label} against itself ({k}+{k} seeds, {spp} passes): {zl.size} blocks, "
+                  f"|z|>2: {(zl > 2).sum()} (expected {0.0455 * zl.size:.1f}), |z|>3: "
+                  f"{(zl > 3).sum()} (expected {stats.P3 * zl.size:.2f}), worst |z| {zl.max():.2f}, "
+                  f"worst block-channel |z| {r['worst_z']:.2f}, image mean |z| {r['mean_z'][3]:.2f}; "
+                  f"{'FAIL' if stats.failed(r) else 'agree'}")
+    print()
+    for label, zs in tails.items():
+        z = np.concatenate(zs)
+        print(f"all scenes, {label}: {z.size} blocks, |z|>1: {(z > 1).mean():.4f} (0.3173), "
+              f"|z|>2: {(z > 2).mean():.4f} (0.0455), |z|>3: {(z > 3).sum()} (expected "
+              f"{stats.P3 * z.size:.2f}), worst {z.max():.2f}")
+    return 0
 
 
 if __name__ == "__main__":
