@@ -135,7 +135,7 @@ impl FromStr for Strategy {
     }
 }
 
-/// Rays traced, by kind, and paths ended by a direction below the surface.
+/// Rays traced, by kind, and paths ended by a direction below the shading normal.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RayCounts {
     /// Camera rays.
@@ -144,8 +144,9 @@ pub struct RayCounts {
     pub bounce: u64,
     /// Shadow rays (occlusion queries of next-event estimation).
     pub shadow: u64,
-    /// Not rays: BRDF samples that pointed below the surface and ended their path (a
-    /// glossy lobe's mirrored direction, or an interpolated normal). Not an error.
+    /// Not rays: BRDF samples that pointed below the shading normal and ended their path
+    /// (a glossy lobe's mirrored microfacet direction, where the BRDF is zero). A
+    /// direction below only the geometric surface goes on. Not an error.
     pub below_surface: u64,
 }
 

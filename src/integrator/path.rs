@@ -11,6 +11,14 @@
 //!    a density per projected solid angle. The chapter's `GeometryFactor` is the one-cosine
 //!    change of variables from light area to direction, with which its `f = Kd ·
 //!    EvalScattering` (cosine included) is right: the same estimate, another convention.
+//!
+//! Shading normals follow pbrt-v4 and Mitsuba 3 (see [`SurfacePoint`]): materials are
+//! two-sided, the shading normal faces `wo`, and every cosine, BRDF and sampled lobe is
+//! taken at it. A direction below the *geometric* surface neither ends a path nor refuses
+//! a light connection; its ray starts on that side ([`SurfacePoint::spawn_origin`]). What
+//! is still cut, and counted as `below_surface`, is a sampled direction below the
+//! shading normal (a microfacet lobe's reflection past the horizon), where the BRDF is
+//! zero.
 
 use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
@@ -162,9 +170,10 @@ impl<'a> PathTracer<'a> {
             let n = p.ns;
             let in_dir = brdf.sample(n, wo, sampler); // SampleBRDF
             let cos = n.dot(in_dir);
-            if cos <= 0.0 || in_dir.dot(p.ng) <= 0.0 {
-                // Below the surface (a glossy lobe's mirrored direction, or an interpolated
-                // normal): the path ends, counted.
+            if cos <= 0.0 {
+                // Below the shading normal: a glossy lobe's mirrored microfacet direction,
+                // where the BRDF is zero. The path ends, counted. (Below the geometric
+                // surface alone is no reason: the ray goes on from that side.)
                 counts.below_surface += 1;
                 break;
             }
@@ -174,7 +183,7 @@ impl<'a> PathTracer<'a> {
                 break;
             }
             w *= f / (pdf_brdf * survive);
-            let q = Ray::new(p.origin, in_dir);
+            let q = Ray::new(p.spawn_origin(in_dir), in_dir);
             counts.bounce += 1;
             let Some(next_hit) = self.accel.intersect(&q) else {
                 break;
@@ -220,7 +229,7 @@ impl<'a> PathTracer<'a> {
         let pdf_light = light.pdf_area() * pick_pdf; // PdfLight
         let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
         let in_dir = (l.p - p.p).normalize();
-        let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0 && p.ng.dot(in_dir) > 0.0;
+        let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0;
         if !prob.is_finite() || prob <= 0.0 || !facing || !self.visible(p, light, l.p, counts) {
             return Vec3::ZERO;
         }
@@ -246,7 +255,7 @@ impl<'a> PathTracer<'a> {
         let (in_dir, l) = (cone.wi, cone.light);
         let pdf_light = cone.pdf * pick_pdf;
         let cos = p.ns.dot(in_dir);
-        if cos <= 0.0 || p.ng.dot(in_dir) <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
+        if cos <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
             return Vec3::ZERO;
         }
         if !self.visible(p, light, l.p, counts) {
@@ -310,7 +319,8 @@ impl<'a> PathTracer<'a> {
         counts: &mut RayCounts,
     ) -> bool {
         counts.shadow += 1;
-        let shadow = Ray::segment(p.origin, l - p.origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
+        let origin = p.spawn_origin(l - p.p);
+        let shadow = Ray::segment(origin, l - origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
         !self.accel.occluded_except(&shadow, light.shape)
     }
 }

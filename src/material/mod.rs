@@ -93,14 +93,17 @@ impl Material {
 }
 
 /// A BRDF seen from the integrator. Directions are unit vectors pointing away from the
-/// surface; `n` is the unit shading normal.
+/// surface; `n` is the unit shading normal, on the side of `wo` (materials are two-sided:
+/// the caller flips the normal toward `wo`, as pbrt-v4's and Mitsuba 3's two-sided
+/// materials do).
 pub trait Brdf {
     /// `f(wo, wi)`, the BRDF itself, *without* the cosine: the chapter's
     /// `Kd · EvalScattering(N, inDir)` (which includes `|N·inDir|`) divided by that cosine.
     fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3;
     /// Draws `wi` from (approximately) `f·cos` — `SampleBRDF` — taking its numbers from
     /// `sampler` in a fixed order: the lobe choice (only when there are two lobes), then
-    /// the direction. The direction may lie below the surface (the path then ends).
+    /// the direction. The direction may lie below `n` (a microfacet reflection past the
+    /// horizon, where the BRDF is zero: the path then ends).
     fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut impl Sampler) -> Vec3;
     /// Solid-angle density of [`Brdf::sample`] — `pdfBrdf`.
     fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32;
@@ -210,7 +213,8 @@ impl Brdf for Glossy {
         }
         let wo = frame.to_local(wo);
         if wo.z <= 0.0 {
-            // Seen from below the shading normal the lobe reflects nothing: end the path.
+            // `n` faces `wo`, so only a grazing `wo` gets here: the lobe reflects
+            // nothing, end the path.
             return -n;
         }
         frame.to_world(self.distribution.sample(wo, u))

@@ -85,22 +85,48 @@ pub struct Scene {
 }
 
 /// Shading data at a hit point.
+///
+/// Both normals face the side the ray came from (`wo`), each on its own: every material
+/// is two-sided, as pbrt-v4's and Mitsuba 3's are. Where an interpolated normal `ns`
+/// and the geometric normal `ng` disagree, `ns` decides the shading (the BRDF's frame and
+/// its cosines) and `ng` only which side of the surface a ray leaving the point starts
+/// on ([`SurfacePoint::spawn_origin`]), so that a direction below the geometric surface
+/// goes on from below it instead of ending the path (pbrt-v4, *Physically Based
+/// Rendering*, 4th ed., §6.8.6 "Robust Spawned Ray Origins" and `BSDF`'s two-sided
+/// diffuse `Sample_f` in `bxdfs.h`; Mitsuba 3's `SurfaceInteraction::spawn_ray` and
+/// `twosided` BSDF).
 #[derive(Clone, Copy, Debug)]
 pub struct SurfacePoint {
     /// The hit position.
     pub p: Vec3,
     /// Unit geometric normal, flipped to face the incoming ray.
     pub ng: Vec3,
-    /// Unit shading normal (interpolated vertex normal for smooth meshes), in the same
-    /// hemisphere as `ng`.
+    /// Unit shading normal (interpolated vertex normal for smooth meshes), flipped to
+    /// face the incoming ray: it may lie on the other side of the surface than `ng`
+    /// where the two disagree.
     pub ns: Vec3,
     /// Index into [`Scene::materials`].
     pub material: u32,
     /// Index into [`Scene::shapes`].
     pub geom: u32,
     /// Where rays leaving the surface on the side of `ng` start:
-    /// [`crate::math::offset_ray_origin`] of `p`, computed once for every ray of the vertex.
+    /// [`crate::math::offset_ray_origin`] of `p`, computed once for the rays of the vertex
+    /// that leave on that side (nearly all of them).
     pub origin: Vec3,
+}
+
+impl SurfacePoint {
+    /// Where a ray leaving the point in direction `dir` starts: the Wächter–Binder offset
+    /// of `p` along `+ng` or `-ng`, by the sign of `ng · dir`, so that extension and
+    /// shadow rays alike never hit the surface they leave.
+    #[inline]
+    pub fn spawn_origin(&self, dir: Vec3) -> Vec3 {
+        if self.ng.dot(dir) >= 0.0 {
+            self.origin
+        } else {
+            crate::math::offset_ray_origin(self.p, -self.ng)
+        }
+    }
 }
 
 impl Scene {
@@ -159,9 +185,9 @@ impl Scene {
                 (p, ng, ns)
             }
         };
-        // Face the incoming ray; keep the shading normal in the same hemisphere.
+        // Both normals face the incoming ray, each by itself (two-sided materials).
         let ng = if ng.dot(ray.dir) > 0.0 { -ng } else { ng };
-        let ns = if ns.dot(ng) < 0.0 { -ns } else { ns };
+        let ns = if ns.dot(ray.dir) > 0.0 { -ns } else { ns };
         SurfacePoint {
             p,
             ng,
