@@ -221,7 +221,7 @@ def summary_lines(name, r, label_a="pathlight", label_b="mitsuba"):
         f"{name}: {r['blocks']} blocks of {r['block']}x{r['block']}, {ka}+{kb} seeds "
         f"(median Welch nu {r['nu_median']:.1f})",
         f"  mean {label_a} {r['mean_a'][3]:.6f}  {label_b} {r['mean_b'][3]:.6f}  "
-        f"rel diff {100 * m[3]:+.3f}% (R {100 * m[0]:+.3f}% G {100 * m[1]:+.3f}% B {100 * m[2]:+.3f}%)  "
+        f"rel diff {100 * m[3]:+.4f}% (R {100 * m[0]:+.4f}% G {100 * m[1]:+.4f}% B {100 * m[2]:+.4f}%)  "
         f"|z| {r['mean_z'][3]:.2f}",
         f"  worst block |z| {r['worst_z']:.2f} (p {r['worst_p']:.1e}, x {r['worst_at'][0]} y "
         f"{r['worst_at'][1]} {r['worst_at'][2]}; limit |z| {r['extreme_z']:.2f}), worst luminance |z| "

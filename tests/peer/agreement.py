@@ -48,6 +48,8 @@ def main():
     ap.add_argument("--seeds", type=int, default=None, help="seeds per renderer (default: per scene)")
     ap.add_argument("--no-planted", action="store_true", help="skip the self-check")
     ap.add_argument("--planted-only", action="store_true", help="run only the self-check")
+    ap.add_argument("--planted-factor", type=float, default=PLANTED[2],
+                    help=f"the self-check's factor on the mesh's kd (default {PLANTED[2]})")
     ap.add_argument("--out", help="write the mean images and z maps of each scene here (.npz)")
     ap.add_argument("--null", action="store_true",
                     help="check the null distribution instead: each renderer against itself over "
@@ -75,7 +77,8 @@ def main():
             passed += 1
 
     if not args.no_planted:
-        name, mesh, factor = PLANTED
+        name, mesh, _ = PLANTED
+        factor = args.planted_factor
         entry = next(s for s in SCENES if s[0] == name)
         _, path, size, spp, k, block = entry
         scene = scn.parse(os.path.join(ROOT, path))
