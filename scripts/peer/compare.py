@@ -72,11 +72,21 @@ def main():
           f"threads {args.threads or 'all'}; mitsuba {mi.__version__} ({args.variant}), "
           f"pathlight {args.pathlight}")
 
-    seeds = list(range(args.seeds))
-    pl_render = []
-    a, a_wall = renderers.pathlight(args.pathlight, args.scene, args.spp, seeds, args.threads, w,
+    # The two renderers take turns, seed by seed, so that other work on the machine
+    # slows both alike.
+    t0 = time.perf_counter()
+    loaded = mi.load_dict(mdict(args.spp))
+    b_load = time.perf_counter() - t0
+    pl_render, a, a_wall, b, b_sec = [], [], [], [], []
+    for seed in range(args.seeds):
+        x, xs = renderers.pathlight(args.pathlight, args.scene, args.spp, [seed], args.threads, w,
                                     h, extra=args.pathlight_arg, render_seconds=pl_render)
-    b, b_sec, b_load = renderers.mitsuba_render(mdict(args.spp), args.spp, seeds, args.threads)
+        y, ys, _ = renderers.mitsuba_render(None, args.spp, [seed], args.threads, loaded=loaded)
+        a.append(x[0])
+        a_wall += xs
+        b.append(y[0])
+        b_sec += ys
+    a, b = np.stack(a), np.stack(b)
 
     if args.reference:
         ref = renderers.read_exr(args.reference).astype(np.float64)

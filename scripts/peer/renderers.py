@@ -76,16 +76,16 @@ def pathlight(binary, scene_path, spp, seeds, threads=None, width=None, height=N
     return np.stack(images), seconds
 
 
-def mitsuba_render(scene_dict, spp, seeds, threads=None):
-    """Renders the Mitsuba scene dict once per seed. Returns (images, seconds per render,
-    seconds to load the scene)."""
+def mitsuba_render(scene_dict, spp, seeds, threads=None, loaded=None):
+    """Renders the Mitsuba scene dict (or the `loaded` scene) once per seed. Returns
+    (images, seconds per render, seconds to load the scene)."""
     mi = mitsuba()
     import drjit as dr
 
     if threads:
         dr.set_thread_count(int(threads))
     t0 = time.perf_counter()
-    scene = mi.load_dict(scene_dict)
+    scene = loaded if loaded is not None else mi.load_dict(scene_dict)
     load = time.perf_counter() - t0
     images, seconds = [], []
     for seed in seeds:
