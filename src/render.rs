@@ -10,7 +10,10 @@
 
 use crate::accel::{Accel, COHERENT_BATCH};
 use crate::film::{Film, LayerSet, SurfaceSample};
-use crate::integrator::{PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::integrator::{
+    PathLoop, PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START, Wavefront,
+    camera_sample,
+};
 use crate::material::Microfacet;
 use crate::math::{Ray, Vec3};
 use crate::sampler::{IndependentSampler, Sampler, SamplerKind, SobolSampler};
@@ -34,6 +37,8 @@ pub struct RenderSettings {
     pub max_depth: Option<u32>,
     /// The normal distribution of glossy materials.
     pub microfacet: Microfacet,
+    /// The path loop (the same image either way).
+    pub path_loop: PathLoop,
     /// The first pass to render (a shard or a resumed render starts later than 0).
     pub first_pass: u32,
     /// The pass to stop before (exclusive); `None` means until the observer stops it.
@@ -56,6 +61,7 @@ impl RenderSettings {
             rr_depth: THROUGHPUT_RR_START,
             max_depth: None,
             microfacet: Microfacet::default(),
+            path_loop: PathLoop::default(),
             first_pass: 0,
             max_passes,
             seed,
@@ -163,6 +169,7 @@ pub fn render_into(
         .with_rr_depth(settings.rr_depth)
         .with_max_depth(settings.max_depth)
         .with_microfacet(settings.microfacet);
+    let wavefront = Wavefront::new(&tracer);
     let mut pass_buf = vec![Vec3::ZERO; w * h];
     let mut surface_buf = if film.has_surface_layers() {
         vec![SurfaceSample::MISS; w * h]
@@ -186,18 +193,31 @@ pub fn render_into(
             .into_par_iter()
             .enumerate()
             .map(|(y, (row, surfaces))| {
-                let row = Row {
-                    y: y as u32,
-                    pass,
-                    seed: settings.seed,
-                    radiance: row,
-                    surfaces,
-                };
-                match settings.sampler {
-                    SamplerKind::Independent => {
-                        render_row::<IndependentSampler>(&tracer, accel, scene, row)
+                let (y, seed) = (y as u32, settings.seed);
+                match (settings.path_loop, settings.sampler) {
+                    (PathLoop::Wavefront, SamplerKind::Independent) => {
+                        wavefront.render_row::<IndependentSampler>(y, pass, seed, row, surfaces)
                     }
-                    SamplerKind::Sobol => render_row::<SobolSampler>(&tracer, accel, scene, row),
+                    (PathLoop::Wavefront, SamplerKind::Sobol) => {
+                        wavefront.render_row::<SobolSampler>(y, pass, seed, row, surfaces)
+                    }
+                    (PathLoop::Scalar, sampler) => {
+                        let row = Row {
+                            y,
+                            pass,
+                            seed,
+                            radiance: row,
+                            surfaces,
+                        };
+                        match sampler {
+                            SamplerKind::Independent => {
+                                render_row::<IndependentSampler>(&tracer, accel, scene, row)
+                            }
+                            SamplerKind::Sobol => {
+                                render_row::<SobolSampler>(&tracer, accel, scene, row)
+                            }
+                        }
+                    }
                 }
             })
             .reduce(RayCounts::default, |mut a, b| {
@@ -260,12 +280,9 @@ fn render_row<S: Sampler>(
         let n = outs.len();
         let lanes = samplers.iter_mut().zip(&mut camera_rays).take(n);
         for (i, (sampler, ray)) in lanes.enumerate() {
-            let x = x0 + i;
-            let pixel = row.y as u64 * scene.width as u64 + x as u64;
-            let mut s = S::start(row.seed, pixel, row.pass as u64);
-            let jitter = s.next_2d();
-            *ray = camera.ray(x as u32, row.y, jitter.x, jitter.y);
-            *sampler = Some(s);
+            let x = (x0 + i) as u32;
+            let (s, r) = camera_sample::<S>(&camera, scene.width, row.seed, x, row.y, row.pass);
+            (*sampler, *ray) = (Some(s), r);
         }
         accel.intersect_coherent(&camera_rays[..n], &mut hits[..n]);
         for (i, out) in outs.iter_mut().enumerate() {

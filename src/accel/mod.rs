@@ -1,9 +1,11 @@
 //! Ray queries: the one trait every integrator uses, and the backends behind it.
 //!
 //! In the spirit of pbrt's `Primitive`, a backend has three required methods: build it
-//! from a scene's primitives, find the closest hit, and answer an occlusion query.
-//! (Batched queries were removed: nothing but tests called them. Packets of camera rays
-//! are a small share of a path's rays — 1 of about 7 with MIS — so they were not added.)
+//! from a scene's primitives, find the closest hit, and answer an occlusion query. The
+//! provided methods take rays in groups: coherent packets of camera rays, and the
+//! batches of independent rays that the wavefront integrator gathers at each stage
+//! (extension rays, shadow rays). Their defaults ask one ray at a time; a backend
+//! overrides them where it answers a group faster.
 
 pub mod brute;
 // The FFI layer: the only module allowed unsafe code (see the crate doc).
@@ -67,6 +69,20 @@ pub trait Accel: Send + Sync {
         }
     }
 
+    /// [`Accel::intersect`] of each of a batch of independent rays (a wavefront's
+    /// extension rays: any origins and directions, any number): `hits[i]` for `rays[i]`.
+    /// Results are a function of the batch alone, as for
+    /// [`Accel::intersect_coherent`].
+    ///
+    /// # Panics
+    /// If the slices differ in length (a caller bug).
+    fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
+        assert_eq!(rays.len(), hits.len(), "one hit per ray");
+        for (ray, hit) in rays.iter().zip(hits) {
+            *hit = self.intersect(ray);
+        }
+    }
+
     /// True when anything is hit with `t` in `[ray.tmin, ray.tmax)`.
     fn occluded(&self, ray: &Ray) -> bool;
 
@@ -76,6 +92,21 @@ pub trait Accel: Send + Sync {
     /// convex shape that cannot block a segment ending short of a point of it that faces
     /// the origin, so either answer is the same up to rounding.
     fn occluded_except(&self, ray: &Ray, except: u32) -> bool;
+
+    /// [`Accel::occluded_except`] of each of a batch of shadow rays (a wavefront's light
+    /// connections): `occluded[i]` for `rays[i]` and the shape `except[i]`.
+    ///
+    /// # Panics
+    /// If the slices differ in length (a caller bug).
+    fn occluded_batch(&self, rays: &[Ray], except: &[u32], occluded: &mut [bool]) {
+        assert!(
+            rays.len() == except.len() && rays.len() == occluded.len(),
+            "one shape and one answer per ray"
+        );
+        for ((ray, &shape), out) in rays.iter().zip(except).zip(occluded) {
+            *out = self.occluded_except(ray, shape);
+        }
+    }
 }
 
 /// The backends selectable at run time (`--backend`).

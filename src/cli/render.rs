@@ -154,6 +154,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         rr_depth,
         max_depth,
         microfacet,
+        path_loop: args.path_loop.unwrap_or_default(),
         first_pass: first,
         max_passes: target.as_ref().map(|t| t.end),
         seed,

@@ -11,7 +11,7 @@ use super::plan::{ShardSpec, parse_pass_range, parse_shard};
 use crate::accel::BackendKind;
 use crate::accel::embree::Isa;
 use crate::film::LayerSet;
-use crate::integrator::{Roulette, Strategy};
+use crate::integrator::{PathLoop, Roulette, Strategy};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
 use crate::scene;
@@ -76,6 +76,11 @@ pub struct RenderArgs {
     /// default), beckmann or phong.
     #[arg(long, value_parser = parse_from_str::<Microfacet>)]
     pub microfacet: Option<Microfacet>,
+    /// The path loop: wavefront (the paths of a row advance stage by stage, ray queries
+    /// in batches; the default) or scalar (one path at a time, the chapter's loop as
+    /// written). Both give the same image bit for bit.
+    #[arg(long = "loop", value_name = "LOOP", value_parser = parse_from_str::<PathLoop>)]
+    pub path_loop: Option<PathLoop>,
     /// The ray-query backend: embree (the default), obvhs (or brute, the slow test
     /// reference).
     #[arg(long, value_parser = parse_from_str::<BackendKind>)]
@@ -154,6 +159,7 @@ impl Default for RenderArgs {
             rr_depth: None,
             max_depth: None,
             microfacet: None,
+            path_loop: None,
             backend: None,
             isa: None,
             seed: None,

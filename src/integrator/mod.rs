@@ -14,8 +14,32 @@
 #![forbid(unsafe_code)]
 
 mod path;
+mod wavefront;
 
 pub use path::PathTracer;
+pub use wavefront::Wavefront;
+
+use crate::camera::RasterCamera;
+use crate::math::Ray;
+use crate::sampler::Sampler;
+
+/// The sampler of sample `pass` of pixel (`x`, `y`) of an image `width` pixels wide, and
+/// the pixel's jittered camera ray, which takes the sampler's first two numbers. Both
+/// path loops start their paths here.
+#[inline]
+pub fn camera_sample<S: Sampler>(
+    camera: &RasterCamera,
+    width: u32,
+    seed: u64,
+    x: u32,
+    y: u32,
+    pass: u32,
+) -> (S, Ray) {
+    let pixel = y as u64 * width as u64 + x as u64;
+    let mut s = S::start(seed, pixel, pass as u64);
+    let jitter = s.next_2d();
+    (s, camera.ray(x, y, jitter.x, jitter.y))
+}
 
 use std::fmt;
 use std::ops::AddAssign;
@@ -91,6 +115,46 @@ impl FromStr for Roulette {
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| format!("unknown roulette '{s}' (expected throughput or chapter)"))
+    }
+}
+
+/// Which path loop renders a pass (`--loop`). Both give the same image bit for bit; they
+/// differ in speed only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum PathLoop {
+    /// [`Wavefront`]: the paths of a row advance stage by stage, queries in batches.
+    #[default]
+    Wavefront,
+    /// [`PathTracer::radiance`]: one path at a time, the chapter's loop as written.
+    Scalar,
+}
+
+impl PathLoop {
+    /// Every loop.
+    pub const ALL: [PathLoop; 2] = [PathLoop::Wavefront, PathLoop::Scalar];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PathLoop::Wavefront => "wavefront",
+            PathLoop::Scalar => "scalar",
+        }
+    }
+}
+
+impl fmt::Display for PathLoop {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for PathLoop {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        PathLoop::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown path loop '{s}' (expected wavefront or scalar)"))
     }
 }
 

@@ -24,7 +24,7 @@ use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
 use crate::film::SurfaceSample;
 use crate::light::{Light, geometry_factor};
-use crate::material::{Brdf, Microfacet};
+use crate::material::{Brdf, Material, Microfacet};
 use crate::math::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{Hit, Scene, SphereLight, SurfacePoint};
@@ -35,16 +35,16 @@ const SHADOW_RAY_SHRINK: f32 = 1e-4;
 
 /// Estimates radiance along camera rays through one scene and one backend.
 pub struct PathTracer<'a> {
-    scene: &'a Scene,
-    accel: &'a dyn Accel,
+    pub(super) scene: &'a Scene,
+    pub(super) accel: &'a dyn Accel,
     strategy: Strategy,
     roulette: Roulette,
     /// First bounce of throughput roulette.
     rr_depth: u32,
     /// Most scattering events per path (`u32::MAX`: unlimited).
-    max_depth: u32,
+    pub(super) max_depth: u32,
     /// The normal distribution of glossy materials.
-    microfacet: Microfacet,
+    pub(super) microfacet: Microfacet,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
     light_of_shape: Vec<Option<u32>>,
 }
@@ -134,11 +134,7 @@ impl<'a> PathTracer<'a> {
         let mut p = self.scene.surface(ray, &hit);
         let mut mat = *self.scene.material_of(hit.geom);
         if let Some(v) = visible {
-            *v = SurfaceSample {
-                albedo: mat.emission.map_or(mat.kd + mat.ks, |le| le.min(Vec3::ONE)),
-                normal: p.ns,
-                depth: hit.t * ray.dir.length(),
-            };
+            *v = visible_surface(&mat, &p, ray, hit.t);
         }
         if let Some(le) = mat.emission {
             return le;
@@ -153,87 +149,138 @@ impl<'a> PathTracer<'a> {
                 break;
             }
             let brdf = mat.brdf(self.microfacet);
-            // Explicit light connection.
-            match self.strategy {
-                Strategy::Implicit => {}
-                Strategy::Explicit => {
-                    c += w * 0.5 * self.sample_light_area(&p, wo, &brdf, sampler, counts)
+            // Explicit light connection: SampleLight, then its shadow ray.
+            if let Some(link) = self.connect_light(&p, wo, &brdf, sampler) {
+                counts.shadow += 1;
+                if !self.accel.occluded_except(&link.shadow, link.light_shape) {
+                    c += w * link.value;
                 }
-                Strategy::Mis => c += w * self.sample_light_mis(&p, wo, &brdf, sampler, counts),
             }
-            // Russian roulette: continue with probability `survive`.
-            let survive = self.roulette.survival(bounce, self.rr_depth, w);
-            if sampler.next_1d() >= survive {
-                break;
-            }
-            // Extend the path.
-            let n = p.ns;
-            let in_dir = brdf.sample(n, wo, sampler); // SampleBRDF
-            let cos = n.dot(in_dir);
-            if cos <= 0.0 {
-                // Below the shading normal: a glossy lobe's mirrored microfacet direction,
-                // where the BRDF is zero. The path ends, counted. (Below the geometric
-                // surface alone is no reason: the ray goes on from that side.)
-                counts.below_surface += 1;
-                break;
-            }
-            let f = brdf.eval(n, wo, in_dir) * cos; // Kd · EvalScattering
-            let pdf_brdf = brdf.pdf(n, wo, in_dir); // pdfBrdf
-            if pdf_brdf <= 0.0 {
-                break;
-            }
-            w *= f / (pdf_brdf * survive);
-            let q = Ray::new(p.spawn_origin(in_dir), in_dir);
+            // Russian roulette, then SampleBRDF.
+            let (q, weight, pdf_brdf) = match self.scatter(&p, wo, &brdf, bounce, w, sampler) {
+                Scatter::Absorbed => break,
+                Scatter::BelowSurface => {
+                    counts.below_surface += 1;
+                    break;
+                }
+                Scatter::Extend {
+                    ray,
+                    weight,
+                    pdf_brdf,
+                } => (ray, weight, pdf_brdf),
+            };
+            w *= weight;
             counts.bounce += 1;
             let Some(next_hit) = self.accel.intersect(&q) else {
                 break;
             };
             let next_mat = *self.scene.material_of(next_hit.geom);
             if let Some(le) = next_mat.emission {
-                let weight = match self.strategy {
-                    Strategy::Implicit => 1.0,
-                    // Half, where next-event estimation could have found this light too.
-                    Strategy::Explicit if self.nee_reaches(next_hit.geom, p.p) => 0.5,
-                    Strategy::Explicit => 1.0,
-                    Strategy::Mis => {
-                        let pdf_light = self.pdf_light_solid_angle(next_hit.geom, p.p);
-                        power_heuristic(pdf_brdf, pdf_light)
-                    }
-                };
-                c += w * weight * le;
+                c += w * self.light_hit_weight(next_hit.geom, p.p, pdf_brdf) * le;
                 break;
             }
             p = self.scene.surface(&q, &next_hit);
             mat = next_mat;
-            wo = -in_dir;
+            wo = -q.dir;
             bounce += 1;
         }
         c
     }
 
+    /// The explicit light connection at `p` for the strategy (none for implicit): a light
+    /// point chosen by `SampleLight`, the shadow ray to it and what it adds, unweighted by
+    /// the path, if the ray is not blocked. `None` when the point cannot contribute
+    /// (behind the surface, facing away, a zero density); the numbers are drawn either way.
+    pub(super) fn connect_light(
+        &self,
+        p: &SurfacePoint,
+        wo: Vec3,
+        brdf: &impl Brdf,
+        sampler: &mut impl Sampler,
+    ) -> Option<LightLink> {
+        match self.strategy {
+            Strategy::Implicit => None,
+            Strategy::Explicit => self.sample_light_area(p, wo, brdf, sampler),
+            Strategy::Mis => self.sample_light_mis(p, wo, brdf, sampler),
+        }
+    }
+
+    /// Russian roulette at `bounce` for a path of weight `w`, then `SampleBRDF`: the ray
+    /// that extends the path, the factor `f · cos / (pdfBrdf · survive)` it multiplies the
+    /// path weight by, and `pdfBrdf` for the MIS weight of a light it hits.
+    pub(super) fn scatter(
+        &self,
+        p: &SurfacePoint,
+        wo: Vec3,
+        brdf: &impl Brdf,
+        bounce: u32,
+        w: Vec3,
+        sampler: &mut impl Sampler,
+    ) -> Scatter {
+        // Russian roulette: continue with probability `survive`.
+        let survive = self.roulette.survival(bounce, self.rr_depth, w);
+        if sampler.next_1d() >= survive {
+            return Scatter::Absorbed;
+        }
+        let n = p.ns;
+        let in_dir = brdf.sample(n, wo, sampler); // SampleBRDF
+        let cos = n.dot(in_dir);
+        if cos <= 0.0 {
+            // Below the shading normal: a glossy lobe's mirrored microfacet direction,
+            // where the BRDF is zero. The path ends, counted. (Below the geometric
+            // surface alone is no reason: the ray goes on from that side.)
+            return Scatter::BelowSurface;
+        }
+        let f = brdf.eval(n, wo, in_dir) * cos; // Kd · EvalScattering
+        let pdf_brdf = brdf.pdf(n, wo, in_dir); // pdfBrdf
+        if pdf_brdf <= 0.0 {
+            return Scatter::Absorbed;
+        }
+        Scatter::Extend {
+            ray: Ray::new(p.spawn_origin(in_dir), in_dir),
+            weight: f / (pdf_brdf * survive),
+            pdf_brdf,
+        }
+    }
+
+    /// The weight of the light that a BRDF-sampled ray from `from` (sampled with density
+    /// `pdf_brdf`) finds on emitting shape `geom`: 1 for implicit, the chapter's 0.5 for
+    /// explicit where next-event estimation could have found it too, the power heuristic
+    /// against `PdfLight` for MIS.
+    pub(super) fn light_hit_weight(&self, geom: u32, from: Vec3, pdf_brdf: f32) -> f32 {
+        match self.strategy {
+            Strategy::Implicit => 1.0,
+            // Half, where next-event estimation could have found this light too.
+            Strategy::Explicit if self.nee_reaches(geom, from) => 0.5,
+            Strategy::Explicit => 1.0,
+            Strategy::Mis => {
+                let pdf_light = self.pdf_light_solid_angle(geom, from);
+                power_heuristic(pdf_brdf, pdf_light)
+            }
+        }
+    }
+
     /// The chapter's explicit connection: `SampleLight` picks a light uniformly and a point
-    /// uniformly on its area; `p = PdfLight / GeometryFactor`. Returns `f · Le / p`
-    /// (unweighted) when the point is visible and facing, else zero.
+    /// uniformly on its area; `p = PdfLight / GeometryFactor`. The link carries
+    /// `0.5 · f · Le / p` (the chapter's weight) when the point faces `p`.
     fn sample_light_area(
         &self,
         p: &SurfacePoint,
         wo: Vec3,
         brdf: &impl Brdf,
         sampler: &mut impl Sampler,
-        counts: &mut RayCounts,
-    ) -> Vec3 {
-        let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
-            return Vec3::ZERO;
-        };
+    ) -> Option<LightLink> {
+        let (light, pick_pdf, u) = self.pick_light(sampler)?;
         let l = light.sample_area(u); // SampleLight
         let pdf_light = light.pdf_area() * pick_pdf; // PdfLight
         let prob = pdf_light / geometry_factor(p.p, p.ns, l.p, l.n);
         let in_dir = (l.p - p.p).normalize();
         let facing = l.n.dot(-in_dir) > 0.0 && p.ns.dot(in_dir) > 0.0;
-        if !prob.is_finite() || prob <= 0.0 || !facing || !self.visible(p, light, l.p, counts) {
-            return Vec3::ZERO;
+        if !prob.is_finite() || prob <= 0.0 || !facing {
+            return None;
         }
-        brdf.eval(p.ns, wo, in_dir) * light.radiance / prob
+        let value = 0.5 * (brdf.eval(p.ns, wo, in_dir) * light.radiance / prob);
+        Some(self.link(p, light, l.p, value))
     }
 
     /// MIS light sample: a direction uniform in the cone of a uniformly chosen light,
@@ -244,27 +291,33 @@ impl<'a> PathTracer<'a> {
         wo: Vec3,
         brdf: &impl Brdf,
         sampler: &mut impl Sampler,
-        counts: &mut RayCounts,
-    ) -> Vec3 {
-        let Some((light, pick_pdf, u)) = self.pick_light(sampler) else {
-            return Vec3::ZERO;
-        };
-        let Some(cone) = light.sample_solid_angle(p.p, u) else {
-            return Vec3::ZERO;
-        };
+    ) -> Option<LightLink> {
+        let (light, pick_pdf, u) = self.pick_light(sampler)?;
+        let cone = light.sample_solid_angle(p.p, u)?;
         let (in_dir, l) = (cone.wi, cone.light);
         let pdf_light = cone.pdf * pick_pdf;
         let cos = p.ns.dot(in_dir);
         if cos <= 0.0 || !pdf_light.is_finite() || pdf_light <= 0.0 {
-            return Vec3::ZERO;
-        }
-        if !self.visible(p, light, l.p, counts) {
-            return Vec3::ZERO;
+            return None;
         }
         // The roulette stays out of the weights: any pair summing to one is unbiased.
         let pdf_brdf = brdf.pdf(p.ns, wo, in_dir);
         let f = brdf.eval(p.ns, wo, in_dir) * cos;
-        power_heuristic(pdf_light, pdf_brdf) * f * light.radiance / pdf_light
+        let value = power_heuristic(pdf_light, pdf_brdf) * f * light.radiance / pdf_light;
+        Some(self.link(p, light, l.p, value))
+    }
+
+    /// The shadow ray from `p` to the point `l` of `light`, carrying `value`. The light
+    /// itself need not be tested: `l` faces `p` (area sampling checks it; cone sampling
+    /// picks the first point along the direction), so the segment short of `l` runs
+    /// outside the sphere.
+    fn link(&self, p: &SurfacePoint, light: &SphereLight, l: Vec3, value: Vec3) -> LightLink {
+        let origin = p.spawn_origin(l - p.p);
+        LightLink {
+            shadow: Ray::segment(origin, l - origin, 0.0, 1.0 - SHADOW_RAY_SHRINK),
+            light_shape: light.shape,
+            value,
+        }
     }
 
     /// Chooses a light uniformly: the light, the probability of that choice, and two
@@ -306,23 +359,48 @@ impl<'a> PathTracer<'a> {
             (l.center - from).length_squared() > l.radius * l.radius
         })
     }
+}
 
-    /// Shadow ray from `p` to the point `l` of `light` through the backend's occlusion
-    /// query. The light itself need not be tested: `l` faces `p` (area sampling checks
-    /// it; cone sampling picks the first point along the direction), so the segment
-    /// short of `l` runs outside the sphere.
-    fn visible(
-        &self,
-        p: &SurfacePoint,
-        light: &SphereLight,
-        l: Vec3,
-        counts: &mut RayCounts,
-    ) -> bool {
-        counts.shadow += 1;
-        let origin = p.spawn_origin(l - p.p);
-        let shadow = Ray::segment(origin, l - origin, 0.0, 1.0 - SHADOW_RAY_SHRINK);
-        !self.accel.occluded_except(&shadow, light.shape)
+/// The first visible surface as the film's surface layers record it (pbrt's
+/// `VisibleSurface`): albedo (a light's radiance clamped to 1), shading normal, distance
+/// along `ray` to the hit at `t`.
+pub(super) fn visible_surface(
+    mat: &Material,
+    p: &SurfacePoint,
+    ray: &Ray,
+    t: f32,
+) -> SurfaceSample {
+    SurfaceSample {
+        albedo: mat.emission.map_or(mat.kd + mat.ks, |le| le.min(Vec3::ONE)),
+        normal: p.ns,
+        depth: t * ray.dir.length(),
     }
+}
+
+/// A light connection waiting for its shadow ray ([`PathTracer::connect_light`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct LightLink {
+    /// The segment from the surface to the light point, short of the point.
+    pub shadow: Ray,
+    /// The light's shape, which the shadow ray need not test.
+    pub light_shape: u32,
+    /// What the connection adds when the segment is clear, before the path weight.
+    pub value: Vec3,
+}
+
+/// What [`PathTracer::scatter`] does with a path.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Scatter {
+    /// Russian roulette ended it, or the sample had no density.
+    Absorbed,
+    /// The sampled direction is below the shading normal (counted).
+    BelowSurface,
+    /// The path goes on along `ray`, its weight multiplied by `weight`.
+    Extend {
+        ray: Ray,
+        weight: Vec3,
+        pdf_brdf: f32,
+    },
 }
 
 /// Veach's power heuristic (β = 2) for the sample of density `a` against `b`.

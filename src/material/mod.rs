@@ -228,13 +228,20 @@ impl Brdf for Glossy {
     }
 }
 
-/// The BRDF of a material: Lambertian, or glossy when `Ks > 0`.
+/// The BRDF of a material: Lambertian, or glossy when `Ks > 0`. The default is black
+/// Lambertian (a placeholder for arrays filled later).
 #[derive(Clone, Copy, Debug)]
 pub enum SurfaceBrdf {
     /// `Ks = 0`.
     Diffuse(Lambertian),
     /// `Ks > 0`.
     Glossy(Glossy),
+}
+
+impl Default for SurfaceBrdf {
+    fn default() -> Self {
+        SurfaceBrdf::Diffuse(Lambertian { kd: Vec3::ZERO })
+    }
 }
 
 impl Brdf for SurfaceBrdf {

@@ -95,7 +95,7 @@ pub struct Scene {
 /// Rendering*, 4th ed., §6.8.6 "Robust Spawned Ray Origins" and `BSDF`'s two-sided
 /// diffuse `Sample_f` in `bxdfs.h`; Mitsuba 3's `SurfaceInteraction::spawn_ray` and
 /// `twosided` BSDF).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct SurfacePoint {
     /// The hit position.
     pub p: Vec3,

@@ -1,0 +1,244 @@
+//! The wavefront path loop: the paths of one batch (the pixels of one row in one pass)
+//! advance together, one stage at a time, each stage a loop over the batch's live paths:
+//!
+//! camera rays → closest hits → surface points → `SampleLight` and its shadow rays →
+//! shadow queries → roulette and `SampleBRDF` → extension queries → MIS weights of the
+//! lights they hit, and the film.
+//!
+//! The ray queries of a stage go to the backend as one batch
+//! ([`Accel::intersect_batch`], [`Accel::occluded_batch`]; camera rays as coherent
+//! packets), and the paths that ended are compacted away between stages, so the arrays
+//! (structure of arrays, [`paths::Paths`]) hold live paths only.
+//!
+//! Every stage calls the scalar loop's own functions ([`PathTracer::connect_light`],
+//! [`PathTracer::scatter`], [`PathTracer::light_hit_weight`]), and each path draws its
+//! numbers from its own sampler in the scalar loop's order, so the two loops give the
+//! same image bit for bit (`tests/wavefront.rs` checks it for every strategy, sampler,
+//! roulette and layer). A batch is a function of (row, pass) alone, never of the thread
+//! or of the passes before it, so shards, merges and resumes keep their bits.
+//!
+//! [`Accel::intersect_batch`]: crate::accel::Accel::intersect_batch
+//! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
+#![forbid(unsafe_code)]
+
+mod paths;
+
+use super::path::{Scatter, visible_surface};
+use super::{PathTracer, RayCounts, camera_sample};
+use crate::accel::COHERENT_BATCH;
+use crate::film::SurfaceSample;
+use crate::math::{Ray, Vec3};
+use crate::sampler::Sampler;
+use crate::scene::SurfacePoint;
+use paths::Paths;
+
+/// The shadow rays of one light stage, and what each adds when it is clear.
+#[derive(Default)]
+struct Shadows {
+    ray: Vec<Ray>,
+    except: Vec<u32>,
+    /// The contribution, path weight included.
+    value: Vec<Vec3>,
+    pixel: Vec<u32>,
+    occluded: Vec<bool>,
+}
+
+impl Shadows {
+    fn clear(&mut self) {
+        self.ray.clear();
+        self.except.clear();
+        self.value.clear();
+        self.pixel.clear();
+    }
+}
+
+/// Renders rows of passes with the wavefront loop over one [`PathTracer`]'s scene,
+/// backend and settings.
+pub struct Wavefront<'t, 'a> {
+    tracer: &'t PathTracer<'a>,
+}
+
+impl<'t, 'a> Wavefront<'t, 'a> {
+    /// The wavefront loop of `tracer`.
+    pub fn new(tracer: &'t PathTracer<'a>) -> Self {
+        Wavefront { tracer }
+    }
+
+    /// One radiance sample for every pixel of row `y` (0 = bottom) in `pass`, into
+    /// `radiance` (the row); with `surfaces`, each pixel's first visible surface too
+    /// ([`SurfaceSample::MISS`] where the camera ray misses). Returns the rays traced.
+    pub fn render_row<S: Sampler>(
+        &self,
+        y: u32,
+        pass: u32,
+        seed: u64,
+        radiance: &mut [Vec3],
+        mut surfaces: Option<&mut [SurfaceSample]>,
+    ) -> RayCounts {
+        let t = self.tracer;
+        let scene = t.scene;
+        let mut counts = RayCounts::default();
+        let n = radiance.len();
+        let mut paths = Paths::<S>::with_capacity(n);
+        let mut shadows = Shadows::default();
+
+        // Camera rays, and their closest hits in coherent packets.
+        let camera = scene.camera.raster(scene.width, scene.height);
+        for x in 0..n as u32 {
+            let (sampler, ray) = camera_sample::<S>(&camera, scene.width, seed, x, y, pass);
+            paths.pixel.push(x);
+            paths.sampler.push(sampler);
+            paths.ray.push(ray);
+            paths.hit.push(None);
+            paths.w.push(Vec3::ONE);
+            paths.bounce.push(0);
+            paths.pdf_brdf.push(0.0);
+            paths.from.push(Vec3::ZERO);
+            paths.point.push(SurfacePoint::default());
+            paths.brdf.push(Default::default());
+            paths.wo.push(Vec3::ZERO);
+            paths.alive.push(true);
+        }
+        radiance.fill(Vec3::ZERO);
+        for (rays, hits) in paths
+            .ray
+            .chunks(COHERENT_BATCH)
+            .zip(paths.hit.chunks_mut(COHERENT_BATCH))
+        {
+            t.accel.intersect_coherent(rays, hits);
+        }
+        counts.primary += n as u64;
+
+        // The first visible surfaces: lights seen directly, the surface layers.
+        for i in 0..paths.len() {
+            let (ray, x) = (paths.ray[i], paths.pixel[i] as usize);
+            if let Some(s) = surfaces.as_deref_mut() {
+                s[x] = SurfaceSample::MISS;
+            }
+            let Some(hit) = paths.hit[i] else {
+                paths.alive[i] = false;
+                continue;
+            };
+            let p = scene.surface(&ray, &hit);
+            let mat = scene.material_of(hit.geom);
+            if let Some(s) = surfaces.as_deref_mut() {
+                s[x] = visible_surface(mat, &p, &ray, hit.t);
+            }
+            if let Some(le) = mat.emission {
+                radiance[x] = le;
+                paths.alive[i] = false;
+                continue;
+            }
+            paths.point[i] = p;
+            paths.brdf[i] = mat.brdf(t.microfacet);
+            paths.wo[i] = -ray.dir.normalize();
+            paths.alive[i] = t.max_depth > 0;
+        }
+        paths.compact();
+
+        while paths.len() > 0 {
+            self.sample_lights(&mut paths, &mut shadows);
+            self.trace_shadows(&mut shadows, radiance, &mut counts);
+            self.sample_brdfs(&mut paths, &mut counts);
+            paths.compact();
+            t.accel.intersect_batch(&paths.ray, &mut paths.hit);
+            counts.bounce += paths.len() as u64;
+            self.next_surfaces(&mut paths, radiance);
+            paths.compact();
+        }
+        counts
+    }
+
+    /// `SampleLight` at every path's surface point: the shadow rays to trace.
+    fn sample_lights<S: Sampler>(&self, paths: &mut Paths<S>, shadows: &mut Shadows) {
+        shadows.clear();
+        for i in 0..paths.len() {
+            let link = self.tracer.connect_light(
+                &paths.point[i],
+                paths.wo[i],
+                &paths.brdf[i],
+                &mut paths.sampler[i],
+            );
+            if let Some(link) = link {
+                shadows.ray.push(link.shadow);
+                shadows.except.push(link.light_shape);
+                shadows.value.push(paths.w[i] * link.value);
+                shadows.pixel.push(paths.pixel[i]);
+            }
+        }
+    }
+
+    /// The shadow queries, and the light of the connections that are clear.
+    fn trace_shadows(&self, shadows: &mut Shadows, radiance: &mut [Vec3], counts: &mut RayCounts) {
+        let n = shadows.ray.len();
+        shadows.occluded.resize(n, false);
+        self.tracer
+            .accel
+            .occluded_batch(&shadows.ray, &shadows.except, &mut shadows.occluded);
+        counts.shadow += n as u64;
+        for i in 0..n {
+            if !shadows.occluded[i] {
+                radiance[shadows.pixel[i] as usize] += shadows.value[i];
+            }
+        }
+    }
+
+    /// Russian roulette and `SampleBRDF` at every path's surface point: the extension
+    /// rays of the paths that go on.
+    fn sample_brdfs<S: Sampler>(&self, paths: &mut Paths<S>, counts: &mut RayCounts) {
+        for i in 0..paths.len() {
+            let p = &paths.point[i];
+            let scatter = self.tracer.scatter(
+                p,
+                paths.wo[i],
+                &paths.brdf[i],
+                paths.bounce[i],
+                paths.w[i],
+                &mut paths.sampler[i],
+            );
+            match scatter {
+                Scatter::Absorbed => paths.alive[i] = false,
+                Scatter::BelowSurface => {
+                    counts.below_surface += 1;
+                    paths.alive[i] = false;
+                }
+                Scatter::Extend {
+                    ray,
+                    weight,
+                    pdf_brdf,
+                } => {
+                    paths.w[i] *= weight;
+                    paths.from[i] = p.p;
+                    paths.ray[i] = ray;
+                    paths.pdf_brdf[i] = pdf_brdf;
+                }
+            }
+        }
+    }
+
+    /// Where the extension rays landed: the MIS-weighted light of the emitters they hit
+    /// (those paths end), and the next surface points of the others.
+    fn next_surfaces<S: Sampler>(&self, paths: &mut Paths<S>, radiance: &mut [Vec3]) {
+        let t = self.tracer;
+        for i in 0..paths.len() {
+            let Some(hit) = paths.hit[i] else {
+                paths.alive[i] = false;
+                continue;
+            };
+            let mat = t.scene.material_of(hit.geom);
+            if let Some(le) = mat.emission {
+                let weight = t.light_hit_weight(hit.geom, paths.from[i], paths.pdf_brdf[i]);
+                radiance[paths.pixel[i] as usize] += paths.w[i] * weight * le;
+                paths.alive[i] = false;
+                continue;
+            }
+            let ray = paths.ray[i];
+            paths.point[i] = t.scene.surface(&ray, &hit);
+            paths.brdf[i] = mat.brdf(t.microfacet);
+            paths.wo[i] = -ray.dir;
+            paths.bounce[i] += 1;
+            // The scattering at this vertex would be event `bounce + 1`.
+            paths.alive[i] = paths.bounce[i] < t.max_depth;
+        }
+    }
+}

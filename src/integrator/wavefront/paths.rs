@@ -1,0 +1,104 @@
+//! The live paths of a batch as structure of arrays, compacted between stages.
+
+use crate::material::SurfaceBrdf;
+use crate::math::{Ray, Vec3};
+use crate::scene::{Hit, SurfacePoint};
+
+/// The paths of one batch, one entry per path in every array; entry `i` of each array is
+/// path `i`. Stages read and write whole arrays; [`Paths::compact`] removes the paths
+/// that ended, keeping the order of the others.
+pub(super) struct Paths<S> {
+    /// The pixel (index into the batch's row) the path adds to.
+    pub pixel: Vec<u32>,
+    /// The path's own random numbers.
+    pub sampler: Vec<S>,
+    /// The ray last traced: the camera ray, then the extension ray.
+    pub ray: Vec<Ray>,
+    /// Its closest hit.
+    pub hit: Vec<Option<Hit>>,
+    /// The path weight (throughput).
+    pub w: Vec<Vec3>,
+    /// Scattering events so far (0 at the first visible surface).
+    pub bounce: Vec<u32>,
+    /// The density of the BRDF sample that made `ray`, for the MIS weight of a light it
+    /// hits.
+    pub pdf_brdf: Vec<f32>,
+    /// The surface point `ray` left from.
+    pub from: Vec<Vec3>,
+    /// The surface point the path is at.
+    pub point: Vec<SurfacePoint>,
+    /// Its BRDF.
+    pub brdf: Vec<SurfaceBrdf>,
+    /// The direction back along `ray`, unit.
+    pub wo: Vec<Vec3>,
+    /// False once the path has ended (removed by the next [`Paths::compact`]).
+    pub alive: Vec<bool>,
+}
+
+impl<S> Paths<S> {
+    /// No paths, with room for `n`.
+    pub fn with_capacity(n: usize) -> Self {
+        Paths {
+            pixel: Vec::with_capacity(n),
+            sampler: Vec::with_capacity(n),
+            ray: Vec::with_capacity(n),
+            hit: Vec::with_capacity(n),
+            w: Vec::with_capacity(n),
+            bounce: Vec::with_capacity(n),
+            pdf_brdf: Vec::with_capacity(n),
+            from: Vec::with_capacity(n),
+            point: Vec::with_capacity(n),
+            brdf: Vec::with_capacity(n),
+            wo: Vec::with_capacity(n),
+            alive: Vec::with_capacity(n),
+        }
+    }
+
+    /// Live paths (after the last compaction).
+    pub fn len(&self) -> usize {
+        self.pixel.len()
+    }
+
+    /// Removes every path whose `alive` is false; the others keep their order.
+    pub fn compact(&mut self) {
+        let n = self.len();
+        let mut k = 0;
+        for i in 0..n {
+            if !self.alive[i] {
+                continue;
+            }
+            if k != i {
+                self.pixel.swap(k, i);
+                self.sampler.swap(k, i);
+                self.ray.swap(k, i);
+                self.hit.swap(k, i);
+                self.w.swap(k, i);
+                self.bounce.swap(k, i);
+                self.pdf_brdf.swap(k, i);
+                self.from.swap(k, i);
+                self.point.swap(k, i);
+                self.brdf.swap(k, i);
+                self.wo.swap(k, i);
+                self.alive.swap(k, i);
+            }
+            k += 1;
+        }
+        self.truncate(k);
+    }
+
+    /// Keeps the first `k` paths.
+    fn truncate(&mut self, k: usize) {
+        self.pixel.truncate(k);
+        self.sampler.truncate(k);
+        self.ray.truncate(k);
+        self.hit.truncate(k);
+        self.w.truncate(k);
+        self.bounce.truncate(k);
+        self.pdf_brdf.truncate(k);
+        self.from.truncate(k);
+        self.point.truncate(k);
+        self.brdf.truncate(k);
+        self.wo.truncate(k);
+        self.alive.truncate(k);
+    }
+}
