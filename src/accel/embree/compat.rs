@@ -5,6 +5,7 @@
 //! | closest hit | `rtcIntersect1(scene, context, rayhit)` | `rtcIntersect1(scene, rayhit, args)` |
 //! | 8 coherent closest hits | `rtcIntersect8(valid, scene, context, rayhit8)`, coherent context flag | `rtcIntersect8(valid, scene, rayhit8, args)`, coherent query flag |
 //! | any hit | `rtcOccluded1(scene, context, ray)` | `rtcOccluded1(scene, ray, args)` |
+//! | 8 any hits | `rtcOccluded8(valid, scene, context, ray8)` | `rtcOccluded8(valid, scene, ray8, args)` |
 //! | per-query state | `RTCIntersectContext` (`rtcInitIntersectContext`) | `RTCIntersectArguments` / `RTCOccludedArguments` pointing to an `RTCRayQueryContext` |
 //! | user-geometry callback `context` | `*mut RTCIntersectContext` | `*mut RTCRayQueryContext` |
 //! | user-geometry miss | leave `valid[i]` alone | clear `valid[i]` (Embree 4 reads the mask back as "hit found") |
@@ -14,6 +15,13 @@
 //! both. The occluded callback marks a hit with `tfar = -inf` in both versions.
 
 use embree_sys as sys;
+
+/// The lane mask of an 8-wide query (-1: trace the lane, 0: leave it), aligned to 32
+/// bytes as Embree requires of the `valid` pointer of `rtcIntersect8`/`rtcOccluded8`
+/// (its AVX kernels load it with aligned loads).
+#[repr(C, align(32))]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Valid8(pub [i32; 8]);
 
 /// The ray-query context type a user-geometry callback receives in `args.context`.
 #[cfg(embree3)]
@@ -68,13 +76,18 @@ fn with_intersect_args(
     query(&mut args);
 }
 
-/// `rtcIntersect8` with a coherent query context: the closest hits of the lanes of
-/// `rayhit` whose `valid` entry is -1.
+/// `rtcIntersect8`: the closest hits of the lanes of `rayhit` whose `valid` entry is -1,
+/// with a coherent query context when `coherent` (camera rays), else the default.
 ///
 /// # Safety
 /// `scene` must be a live, committed scene.
 #[inline]
-pub unsafe fn intersect8(scene: sys::RTCScene, valid: &[i32; 8], rayhit: &mut sys::RTCRayHit8) {
+pub unsafe fn intersect8(
+    scene: sys::RTCScene,
+    valid: &Valid8,
+    rayhit: &mut sys::RTCRayHit8,
+    coherent: bool,
+) {
     #[cfg(embree3)]
     {
         let mut ctx = sys::RTCIntersectContext::default();
@@ -83,16 +96,48 @@ pub unsafe fn intersect8(scene: sys::RTCScene, valid: &[i32; 8], rayhit: &mut sy
         // alignment bindgen gives `RTCRayHit8`.
         unsafe {
             sys::rtcInitIntersectContext(&mut ctx);
-            ctx.flags = sys::RTCIntersectContextFlags::RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-            sys::rtcIntersect8(valid.as_ptr(), scene, &mut ctx, rayhit);
+            if coherent {
+                ctx.flags = sys::RTCIntersectContextFlags::RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            }
+            sys::rtcIntersect8(valid.0.as_ptr(), scene, &mut ctx, rayhit);
         }
     }
     #[cfg(embree4)]
     with_intersect_args(
-        Some(sys::RTCRayQueryFlags::RTC_RAY_QUERY_FLAG_COHERENT),
+        coherent.then_some(sys::RTCRayQueryFlags::RTC_RAY_QUERY_FLAG_COHERENT),
         // SAFETY: as in `intersect1`; `valid` has the 8 lanes the call reads.
-        |args| unsafe { sys::rtcIntersect8(valid.as_ptr(), scene, rayhit, args) },
+        |args| unsafe { sys::rtcIntersect8(valid.0.as_ptr(), scene, rayhit, args) },
     );
+}
+
+/// `rtcOccluded8` with a default (incoherent) query context: the lanes of `ray` whose
+/// `valid` entry is -1 get `tfar = -inf` where something is hit.
+///
+/// # Safety
+/// `scene` must be a live, committed scene.
+#[inline]
+pub unsafe fn occluded8(scene: sys::RTCScene, valid: &Valid8, ray: &mut sys::RTCRay8) {
+    #[cfg(embree3)]
+    {
+        let mut ctx = sys::RTCIntersectContext::default();
+        // SAFETY: as in `intersect8`.
+        unsafe {
+            sys::rtcInitIntersectContext(&mut ctx);
+            sys::rtcOccluded8(valid.0.as_ptr(), scene, &mut ctx, ray);
+        }
+    }
+    #[cfg(embree4)]
+    {
+        let mut ctx = sys::RTCRayQueryContext::default();
+        let mut args = sys::RTCOccludedArguments::default();
+        // SAFETY: as in `intersect8`.
+        unsafe {
+            sys::rtcInitRayQueryContext(&mut ctx);
+            sys::rtcInitOccludedArguments(&mut args);
+            args.context = &mut ctx;
+            sys::rtcOccluded8(valid.0.as_ptr(), scene, ray, &mut args);
+        }
+    }
 }
 
 /// `rtcOccluded1` with a default (incoherent) query context.

@@ -343,10 +343,22 @@ impl Scene {
         unsafe { compat::intersect1(self.raw.as_ptr(), rayhit) }
     }
 
-    /// Closest hits of the lanes of `rayhit` marked -1 in `valid`.
-    pub(crate) fn intersect8(&self, valid: &[i32; 8], rayhit: &mut sys::RTCRayHit8) {
+    /// Closest hits of the lanes of `rayhit` marked -1 in `valid`, traced as a coherent
+    /// packet when `coherent`.
+    pub(crate) fn intersect8(
+        &self,
+        valid: &compat::Valid8,
+        rayhit: &mut sys::RTCRayHit8,
+        coherent: bool,
+    ) {
         // SAFETY: the scene is committed and live; `rayhit` is a valid, aligned packet.
-        unsafe { compat::intersect8(self.raw.as_ptr(), valid, rayhit) }
+        unsafe { compat::intersect8(self.raw.as_ptr(), valid, rayhit, coherent) }
+    }
+
+    /// Any hits of the lanes of `ray` marked -1 in `valid`: `tfar == -inf` where hit.
+    pub(crate) fn occluded8(&self, valid: &compat::Valid8, ray: &mut sys::RTCRay8) {
+        // SAFETY: the scene is committed and live; `ray` is a valid, aligned packet.
+        unsafe { compat::occluded8(self.raw.as_ptr(), valid, ray) }
     }
 
     /// Any hit of `ray`: on return `ray.tfar == -inf` when something was hit.

@@ -59,7 +59,8 @@ impl<S> Paths<S> {
         self.pixel.len()
     }
 
-    /// Removes every path whose `alive` is false; the others keep their order.
+    /// Removes every path whose `alive` is false; the others keep their order. Entries
+    /// are copied down over the ended paths (the sampler, not `Copy`, is swapped).
     pub fn compact(&mut self) {
         let n = self.len();
         let mut k = 0;
@@ -68,18 +69,18 @@ impl<S> Paths<S> {
                 continue;
             }
             if k != i {
-                self.pixel.swap(k, i);
+                self.pixel[k] = self.pixel[i];
                 self.sampler.swap(k, i);
-                self.ray.swap(k, i);
-                self.hit.swap(k, i);
-                self.w.swap(k, i);
-                self.bounce.swap(k, i);
-                self.pdf_brdf.swap(k, i);
-                self.from.swap(k, i);
-                self.point.swap(k, i);
-                self.brdf.swap(k, i);
-                self.wo.swap(k, i);
-                self.alive.swap(k, i);
+                self.ray[k] = self.ray[i];
+                self.hit[k] = self.hit[i];
+                self.w[k] = self.w[i];
+                self.bounce[k] = self.bounce[i];
+                self.pdf_brdf[k] = self.pdf_brdf[i];
+                self.from[k] = self.from[i];
+                self.point[k] = self.point[i];
+                self.brdf[k] = self.brdf[i];
+                self.wo[k] = self.wo[i];
+                self.alive[k] = true;
             }
             k += 1;
         }
