@@ -185,6 +185,22 @@ fn microfacet_is_chosen_and_reported() {
 }
 
 #[test]
+fn both_path_loops_write_the_same_image() {
+    let d = tmpdir();
+    let small = ["--spp", "3", "--width", "23", "--height", "17", "-q"];
+    for (path_loop, out) in [("scalar", "s.exr"), ("wavefront", "w.exr")] {
+        let mut args = vec!["render", "--loop", path_loop, "-o", out];
+        args.extend(small);
+        let o = run(&args, d.path());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let read = |f: &str| std::fs::read(d.path().join(f)).unwrap();
+    assert!(read("s.exr") == read("w.exr"), "the loops' images differ");
+    let out = run(&["render", "--loop", "megakernel"], d.path());
+    assert_one_line_error(&out, "unknown path loop 'megakernel'");
+}
+
+#[test]
 fn renders_outputs_and_checkpoints() {
     let d = tmpdir();
     let out = run(
