@@ -4,8 +4,8 @@
 use glam::{Quat, Vec3};
 use pathlight::material::Material;
 use pathlight::scene::{
-    LoadedScene, MemoryMeshes, SceneError, Shape, analytic_scene, bundled_test_scene, load_scene,
-    parse_scene,
+    LoadedScene, MemoryMeshes, SceneError, Shape, analytic_scene, bundled_test_scene,
+    closed_sphere_scene, load_scene, parse_scene,
 };
 use std::path::{Path, PathBuf};
 
@@ -318,6 +318,19 @@ fn analytic_file_matches_the_function() {
     assert!(f.camera.eye.z > 0.0 && f.camera.eye.z < 3.0);
     let centre = f.camera.ray(64, 64, 32, 32, 0.0, 0.0);
     assert!((centre.dir - Vec3::NEG_Z).length() < 1e-6);
+}
+
+#[test]
+fn closed_sphere_file_matches_the_function() {
+    let file = load_scene(&root().join("scenes/closed-sphere.scn")).unwrap();
+    let f = &file.scene;
+    let (g, radiance) = closed_sphere_scene(2.0, 1.0, 4.0, 0.8);
+    assert_eq!(f.shapes, g.shapes);
+    assert_eq!(f.materials, g.materials);
+    assert_eq!(f.lights, g.lights);
+    assert_eq!(f.camera, g.camera);
+    assert_eq!((f.width, f.height), (g.width, g.height));
+    assert!((radiance - 0.4).abs() < 1e-6, "{radiance}");
 }
 
 fn root() -> PathBuf {
