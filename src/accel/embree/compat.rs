@@ -118,26 +118,12 @@ pub unsafe fn intersect8(
 #[inline]
 pub unsafe fn occluded8(scene: sys::RTCScene, valid: &Valid8, ray: &mut sys::RTCRay8) {
     #[cfg(embree3)]
-    {
-        let mut ctx = sys::RTCIntersectContext::default();
-        // SAFETY: as in `intersect8`.
-        unsafe {
-            sys::rtcInitIntersectContext(&mut ctx);
-            sys::rtcOccluded8(valid.0.as_ptr(), scene, &mut ctx, ray);
-        }
-    }
+    // SAFETY: `ctx` is live for the call; `scene` is committed (caller); `valid` has the 8
+    // lanes the call reads; `ray` is a valid exclusive reference, aligned as bindgen gives it.
+    with_context3(|ctx| unsafe { sys::rtcOccluded8(valid.0.as_ptr(), scene, ctx, ray) });
     #[cfg(embree4)]
-    {
-        let mut ctx = sys::RTCRayQueryContext::default();
-        let mut args = sys::RTCOccludedArguments::default();
-        // SAFETY: as in `intersect8`.
-        unsafe {
-            sys::rtcInitRayQueryContext(&mut ctx);
-            sys::rtcInitOccludedArguments(&mut args);
-            args.context = &mut ctx;
-            sys::rtcOccluded8(valid.0.as_ptr(), scene, ray, &mut args);
-        }
-    }
+    // SAFETY: as above, with `args` live for the call.
+    with_occluded_args(|args| unsafe { sys::rtcOccluded8(valid.0.as_ptr(), scene, ray, args) });
 }
 
 /// `rtcOccluded1` with a default (incoherent) query context.
@@ -147,26 +133,37 @@ pub unsafe fn occluded8(scene: sys::RTCScene, valid: &Valid8, ray: &mut sys::RTC
 #[inline]
 pub unsafe fn occluded1(scene: sys::RTCScene, ray: &mut sys::RTCRay) {
     #[cfg(embree3)]
-    {
-        let mut ctx = sys::RTCIntersectContext::default();
-        // SAFETY: as in `intersect1`.
-        unsafe {
-            sys::rtcInitIntersectContext(&mut ctx);
-            sys::rtcOccluded1(scene, &mut ctx, ray);
-        }
-    }
+    // SAFETY: `ctx` is live for the call; `scene` is committed (caller); `ray` is valid.
+    with_context3(|ctx| unsafe { sys::rtcOccluded1(scene, ctx, ray) });
     #[cfg(embree4)]
-    {
-        let mut ctx = sys::RTCRayQueryContext::default();
-        let mut args = sys::RTCOccludedArguments::default();
-        // SAFETY: as in `intersect1`.
-        unsafe {
-            sys::rtcInitRayQueryContext(&mut ctx);
-            sys::rtcInitOccludedArguments(&mut args);
-            args.context = &mut ctx;
-            sys::rtcOccluded1(scene, ray, &mut args);
-        }
+    // SAFETY: as above, with `args` live for the call.
+    with_occluded_args(|args| unsafe { sys::rtcOccluded1(scene, ray, args) });
+}
+
+/// Runs `query` with a fresh, initialised Embree 3 intersect context (incoherent).
+#[cfg(embree3)]
+#[inline(always)]
+fn with_context3(query: impl FnOnce(&mut sys::RTCIntersectContext)) {
+    let mut ctx = sys::RTCIntersectContext::default();
+    // SAFETY: `ctx` is a live, exclusively borrowed local.
+    unsafe { sys::rtcInitIntersectContext(&mut ctx) };
+    query(&mut ctx);
+}
+
+/// Runs `query` with Embree 4 occluded arguments, initialised, their `context` a fresh
+/// query context that lives as long as the call.
+#[cfg(embree4)]
+#[inline(always)]
+fn with_occluded_args(query: impl FnOnce(&mut sys::RTCOccludedArguments)) {
+    let mut ctx = sys::RTCRayQueryContext::default();
+    let mut args = sys::RTCOccludedArguments::default();
+    // SAFETY: both are live, exclusively borrowed locals.
+    unsafe {
+        sys::rtcInitRayQueryContext(&mut ctx);
+        sys::rtcInitOccludedArguments(&mut args);
     }
+    args.context = &mut ctx;
+    query(&mut args);
 }
 
 /// What a user-geometry callback does with lane `valid` of its mask when the ray
