@@ -9,7 +9,7 @@
 #![forbid(unsafe_code)]
 
 use crate::accel::{Accel, COHERENT_BATCH};
-use crate::film::{Film, LayerSet, SurfaceSample};
+use crate::film::{ERROR_GROUPS_KEY, ErrorGroups, Film, LayerSet, SurfaceSample};
 use crate::integrator::{
     PathLoop, PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START, Wavefront,
     camera_sample,
@@ -48,6 +48,10 @@ pub struct RenderSettings {
     /// The output layers (`--aov`): the film records the surface layers when one of
     /// albedo, normal or depth is asked for.
     pub layers: LayerSet,
+    /// How many error groups the passes are dealt to (the Sobol sampler's key and the
+    /// film's layout): one, the default and the best image, or four for an error estimate
+    /// (`--error-estimate`, `--target-error`, the variance layer).
+    pub error_groups: ErrorGroups,
 }
 
 impl RenderSettings {
@@ -66,6 +70,7 @@ impl RenderSettings {
             max_passes,
             seed,
             layers: LayerSet::NONE,
+            error_groups: ErrorGroups::One,
         }
     }
 
@@ -85,6 +90,7 @@ impl RenderSettings {
         }
         m.insert("microfacet".into(), self.microfacet.to_string());
         m.insert("layers".into(), self.layers.to_string());
+        m.insert(ERROR_GROUPS_KEY.into(), self.error_groups.to_string());
         m
     }
 }
@@ -143,10 +149,11 @@ pub fn render(
     settings: &RenderSettings,
     observer: &mut dyn PassObserver,
 ) -> RenderOutput {
-    let film = Film::with_surface_layers(
+    let film = Film::with_layout(
         scene.width as usize,
         scene.height as usize,
         settings.layers.needs_surface(),
+        settings.error_groups,
     );
     render_into(scene, accel, settings, film, observer)
 }
@@ -165,6 +172,8 @@ pub fn render_into(
 ) -> RenderOutput {
     let (w, h) = (scene.width as usize, scene.height as usize);
     assert_eq!((film.width(), film.height()), (w, h), "film size");
+    // The film's groups decide the sampler's (a resumed film keeps its own).
+    let groups = film.error_groups();
     let tracer = PathTracer::new(scene, accel, settings.strategy, settings.roulette)
         .with_rr_depth(settings.rr_depth)
         .with_max_depth(settings.max_depth)
@@ -194,14 +203,17 @@ pub fn render_into(
             .enumerate()
             .map(|(y, (row, surfaces))| {
                 let (y, seed) = (y as u32, settings.seed);
-                match (settings.path_loop, settings.sampler) {
-                    (PathLoop::Wavefront, SamplerKind::Independent) => {
+                match (settings.path_loop, settings.sampler, groups) {
+                    (PathLoop::Wavefront, SamplerKind::Independent, _) => {
                         wavefront.render_row::<IndependentSampler>(y, pass, seed, row, surfaces)
                     }
-                    (PathLoop::Wavefront, SamplerKind::Sobol) => {
-                        wavefront.render_row::<SobolSampler>(y, pass, seed, row, surfaces)
+                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::One) => {
+                        wavefront.render_row::<SobolSampler<1>>(y, pass, seed, row, surfaces)
                     }
-                    (PathLoop::Scalar, sampler) => {
+                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::Four) => {
+                        wavefront.render_row::<SobolSampler<4>>(y, pass, seed, row, surfaces)
+                    }
+                    (PathLoop::Scalar, sampler, groups) => {
                         let row = Row {
                             y,
                             pass,
@@ -209,12 +221,15 @@ pub fn render_into(
                             radiance: row,
                             surfaces,
                         };
-                        match sampler {
-                            SamplerKind::Independent => {
+                        match (sampler, groups) {
+                            (SamplerKind::Independent, _) => {
                                 render_row::<IndependentSampler>(&tracer, accel, scene, row)
                             }
-                            SamplerKind::Sobol => {
-                                render_row::<SobolSampler>(&tracer, accel, scene, row)
+                            (SamplerKind::Sobol, ErrorGroups::One) => {
+                                render_row::<SobolSampler<1>>(&tracer, accel, scene, row)
+                            }
+                            (SamplerKind::Sobol, ErrorGroups::Four) => {
+                                render_row::<SobolSampler<4>>(&tracer, accel, scene, row)
                             }
                         }
                     }

@@ -3,7 +3,7 @@
 
 use pathlight::accel::{self, BackendKind};
 use pathlight::camera::Camera;
-use pathlight::film::{Film, Layer, LayerSet};
+use pathlight::film::{ErrorGroups, Film, Layer, LayerSet};
 use pathlight::integrator::Strategy;
 use pathlight::material::Material;
 use pathlight::math::{Quat, Vec3};
@@ -25,9 +25,14 @@ fn render_film(scene: &Scene, settings: &RenderSettings) -> Film {
     out.film
 }
 
+/// MIS with `layers`, in four error groups when they hold the variance layer (as the
+/// command line does).
 fn with_layers(passes: u32, seed: u64, layers: &str) -> RenderSettings {
     let mut s = RenderSettings::new(Strategy::Mis, Some(passes), seed);
     s.layers = layers.parse().unwrap();
+    if s.layers.contains(Layer::Variance) {
+        s.error_groups = ErrorGroups::Four;
+    }
     s
 }
 
@@ -116,7 +121,8 @@ fn the_normal_layer_of_a_sphere_is_the_spheres_normal() {
     let albedo = film.layer_image(Layer::Albedo).unwrap();
     let normal = film.layer_image(Layer::Normal).unwrap();
     let depth = film.layer_image(Layer::Depth).unwrap();
-    assert!(film.layer_image(Layer::Variance).is_some());
+    // Without the variance layer the film has one error group, which gives none.
+    assert!(film.layer_image(Layer::Variance).is_none());
     let cam = scene.camera.raster(scene.width, scene.height);
     let (mut sphere_px, mut light_px, mut miss_px) = (0, 0, 0);
     for y in 0..scene.height {
@@ -196,7 +202,7 @@ fn the_normal_layer_of_a_sphere_is_the_spheres_normal() {
 }
 
 /// Per pixel, the mean luminance and the estimated variance of the mean of `seeds`
-/// renders of `passes` passes each.
+/// renders of `passes` passes each, in four error groups.
 fn per_seed(
     scene: &Scene,
     sampler: SamplerKind,
@@ -207,6 +213,7 @@ fn per_seed(
         .map(|seed| {
             let mut s = RenderSettings::new(Strategy::Mis, Some(passes), 1000 + seed);
             s.sampler = sampler;
+            s.error_groups = ErrorGroups::Four;
             let film = render_film(scene, &s);
             let lum: Vec<f64> = film
                 .mean()
@@ -278,6 +285,47 @@ fn layers_need_no_surface_record_for_the_variance_alone() {
     let scene = analytic_scene(16.0, 1.0, 4.0, 0.5);
     let film = render_film(&scene, &with_layers(4, 0, "variance"));
     assert!(!film.has_surface_layers());
+    assert_eq!(film.error_groups(), ErrorGroups::Four);
     assert!(film.layer_image(Layer::Albedo).is_none());
     assert!(film.layer_image(Layer::Variance).is_some());
+}
+
+#[test]
+fn one_error_group_renders_the_default_film_without_an_estimate() {
+    let mut scene = analytic_scene(16.0, 1.0, 4.0, 0.5);
+    scene.width = 16;
+    scene.height = 16;
+    let settings = RenderSettings::new(Strategy::Mis, Some(8), 3);
+    assert_eq!(settings.error_groups, ErrorGroups::One, "the default");
+    assert_eq!(settings.image_settings()["error_groups"], "1");
+    let film = render_film(&scene, &settings);
+    assert_eq!(film.error_groups(), ErrorGroups::One);
+    assert!(film.layer_image(Layer::Variance).is_none());
+    assert_eq!(film.error_estimate(), None);
+    // With the Sobol sampler the groups are other points: another image of the same mean.
+    let four = render_film(
+        &scene,
+        &RenderSettings {
+            error_groups: ErrorGroups::Four,
+            ..settings.clone()
+        },
+    );
+    assert!(four.error_estimate().is_some());
+    assert_ne!(film.mean(), four.mean());
+    // The independent sampler's numbers do not depend on the groups: the same bits.
+    let by_groups = ErrorGroups::ALL.map(|error_groups| {
+        render_film(
+            &scene,
+            &RenderSettings {
+                sampler: SamplerKind::Independent,
+                error_groups,
+                ..settings.clone()
+            },
+        )
+        .mean()
+    });
+    let bits = |i: &pathlight::film::Image| -> Vec<u32> {
+        i.data.iter().flatten().map(|c| c.to_bits()).collect()
+    };
+    assert_eq!(bits(&by_groups[0]), bits(&by_groups[1]), "independent");
 }

@@ -197,6 +197,10 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         &["--target-error", "0.2", "--stats", "s.json", "-o", "a.exr"],
     );
     let v = json(&dir.join("s.json"));
+    assert_eq!(
+        v["settings"]["error_groups"], "4",
+        "--target-error renders four groups"
+    );
     let passes = v["passes"]["in_film"].as_u64().unwrap();
     let rel = v["error_estimate"]["relative_standard_error"]
         .as_f64()
@@ -260,7 +264,8 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
         std::thread::sleep(std::time::Duration::from_millis(50));
     }
     assert!(child.wait().unwrap().success());
-    // The resume of a part of a render has no error of its own to stop on.
+    // The resume of a part of a render has no error of its own to stop on (even with the
+    // error groups).
     render(
         dir,
         &[
@@ -269,6 +274,7 @@ fn target_error_stops_the_render_when_the_estimate_is_reached() {
             "16",
             "--passes",
             "0..8",
+            "--error-estimate",
             "--state",
             "part.plstate",
         ],
@@ -325,9 +331,12 @@ fn the_stats_mean_variance_is_the_variance_layers_mean() {
         dir,
         &["--aov", "variance", "--stats", "s.json", "-o", "v.exr"],
     );
-    let stated = json(&dir.join("s.json"))["error_estimate"]["mean_variance"]
-        .as_f64()
-        .unwrap();
+    let v = json(&dir.join("s.json"));
+    assert_eq!(
+        v["settings"]["error_groups"], "4",
+        "--aov variance renders four groups"
+    );
+    let stated = v["error_estimate"]["mean_variance"].as_f64().unwrap();
     let image = exr::prelude::read_all_flat_layers_from_file(dir.join("v.exr")).unwrap();
     let (mut sum, mut n) = (0.0f64, 0usize);
     for ch in &image.layer_data[0].channel_data.list {

@@ -21,72 +21,227 @@ fn render(dir: &Path, extra: &[&str]) -> String {
 
 #[test]
 fn any_split_thread_count_and_merge_order_gives_the_same_bytes() {
+    // One error group (the default) and four (--error-estimate): each its own image,
+    // each the same bytes however it is split.
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    render(dir, &["--threads", "2", "-o", "one.exr"]);
-    let one = bytes(dir.join("one.exr"));
-    for t in ["1", "4"] {
-        render(dir, &["--threads", t, "-o", "t.exr"]);
-        assert!(bytes(dir.join("t.exr")) == one, "{t} threads");
-    }
-    for split in [&[0, 64][..], &[0, 1, 64], &[0, 13, 30, 64]] {
-        let mut states = Vec::new();
-        for w in split.windows(2) {
-            let name = format!("p{}-{}.plstate", w[0], w[1]);
-            let range = format!("{}..{}", w[0], w[1]);
-            render(
-                dir,
-                &["--threads", "1", "--passes", &range, "--state", &name],
-            );
-            states.push(name);
+    let mut images = Vec::new();
+    for groups in [&[][..], &["--error-estimate"]] {
+        let render = |extra: &[&str]| render(dir, &[groups, extra].concat());
+        render(&["--threads", "2", "-o", "one.exr"]);
+        let one = bytes(dir.join("one.exr"));
+        for t in ["1", "4"] {
+            render(&["--threads", t, "-o", "t.exr"]);
+            assert!(bytes(dir.join("t.exr")) == one, "{groups:?}: {t} threads");
         }
-        for reversed in [false, true] {
-            if reversed {
-                states.reverse();
+        // Both path loops draw the groups' samples alike.
+        render(&["--loop", "scalar", "-o", "t.exr"]);
+        assert!(
+            bytes(dir.join("t.exr")) == one,
+            "{groups:?}: the scalar loop"
+        );
+        for split in [&[0, 64][..], &[0, 1, 64], &[0, 13, 30, 64]] {
+            let mut states = Vec::new();
+            for w in split.windows(2) {
+                let name = format!("p{}-{}.plstate", w[0], w[1]);
+                let range = format!("{}..{}", w[0], w[1]);
+                render(&["--threads", "1", "--passes", &range, "--state", &name]);
+                states.push(name);
             }
-            let mut args = vec!["merge", "-q", "-o", "m.exr"];
-            args.extend(states.iter().map(String::as_str));
-            ok(&args, dir);
-            assert!(
-                bytes(dir.join("m.exr")) == one,
-                "split {split:?}, reversed {reversed}"
-            );
+            for reversed in [false, true] {
+                if reversed {
+                    states.reverse();
+                }
+                let mut args = vec!["merge", "-q", "-o", "m.exr"];
+                args.extend(states.iter().map(String::as_str));
+                ok(&args, dir);
+                assert!(
+                    bytes(dir.join("m.exr")) == one,
+                    "{groups:?}: split {split:?}, reversed {reversed}"
+                );
+            }
+            for s in &states {
+                std::fs::remove_file(dir.join(s)).unwrap();
+            }
         }
-        for s in &states {
-            std::fs::remove_file(dir.join(s)).unwrap();
-        }
-    }
-    // --shard I/K tiles the passes the same way.
-    for i in 0..4 {
-        render(
-            dir,
-            &[
+        // --shard I/K tiles the passes the same way.
+        for i in 0..4 {
+            render(&[
                 "--shard",
                 &format!("{i}/4"),
                 "--state",
                 &format!("s{i}.plstate"),
+            ]);
+        }
+        ok(
+            &[
+                "merge",
+                "-q",
+                "s2.plstate",
+                "s0.plstate",
+                "s3.plstate",
+                "s1.plstate",
+                "-o",
+                "m.exr",
+                "--state",
+                "all.plstate",
             ],
+            dir,
         );
+        assert!(bytes(dir.join("m.exr")) == one, "{groups:?}: 4 shards");
+        // The merged state is a whole render: it merges and resumes like one.
+        ok(&["merge", "-q", "all.plstate", "-o", "again.exr"], dir);
+        assert!(bytes(dir.join("again.exr")) == one, "{groups:?}");
+        for f in ["s0", "s1", "s2", "s3", "all"] {
+            std::fs::remove_file(dir.join(format!("{f}.plstate"))).unwrap();
+        }
+        images.push(pathlight::film::read_image(&dir.join("one.exr")).unwrap());
     }
+    // Compared by pixels: the files differ in their error_groups metadata anyway.
+    assert!(
+        images[0].data != images[1].data,
+        "one and four groups render other samples"
+    );
+}
+
+#[test]
+fn resumes_keep_their_error_groups_and_merges_refuse_to_mix_them() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let groups_of = |p: &str| {
+        pathlight::film::StateReader::open(&dir.join(p))
+            .unwrap()
+            .error_groups()
+            .count()
+    };
+    // A four-group render resumed without the flag goes on in four groups, to the bytes
+    // of the whole render (and the summary still has the estimate).
+    render(dir, &["--error-estimate", "-o", "whole4.exr"]);
+    let six = ["--width", "40", "--height", "30"];
     ok(
         &[
-            "merge",
-            "-q",
-            "s2.plstate",
-            "s0.plstate",
-            "s3.plstate",
-            "s1.plstate",
+            &[
+                "render",
+                "-q",
+                "--spp",
+                "24",
+                "--error-estimate",
+                "--state",
+                "e.plstate",
+            ][..],
+            &six,
+        ]
+        .concat(),
+        dir,
+    );
+    assert_eq!(groups_of("e.plstate"), 4);
+    let summary = ok(
+        &[
+            "render",
+            "--resume",
+            "e.plstate",
+            "--spp",
+            "64",
             "-o",
-            "m.exr",
-            "--state",
-            "all.plstate",
+            "r4.exr",
         ],
         dir,
     );
-    assert!(bytes(dir.join("m.exr")) == one, "4 shards");
-    // The merged state is a whole render: it merges and resumes like one.
-    ok(&["merge", "-q", "all.plstate", "-o", "again.exr"], dir);
-    assert!(bytes(dir.join("again.exr")) == one);
+    assert!(summary.contains("relative error"), "{summary}");
+    assert!(bytes(dir.join("r4.exr")) == bytes(dir.join("whole4.exr")));
+    assert_eq!(groups_of("e.plstate"), 4);
+    // Giving the flag again is no contradiction.
+    ok(
+        &[
+            "render",
+            "-q",
+            "--resume",
+            "e.plstate",
+            "--spp",
+            "68",
+            "--error-estimate",
+        ],
+        dir,
+    );
+    // A one-group state has no estimate to give: asking for one is refused, naming it.
+    ok(
+        &[
+            &["render", "-q", "--spp", "16", "--state", "u.plstate"][..],
+            &six,
+        ]
+        .concat(),
+        dir,
+    );
+    assert_eq!(groups_of("u.plstate"), 1);
+    for (flag, extra) in [
+        ("--error-estimate", &["--error-estimate"][..]),
+        ("--target-error", &["--target-error", "0.1"]),
+    ] {
+        fails(
+            &[
+                &["render", "--resume", "u.plstate", "--spp", "32"][..],
+                extra,
+            ]
+            .concat(),
+            dir,
+            &format!(
+                "u.plstate: rendered with one error group, so it has no error estimate for {flag}"
+            ),
+        );
+    }
+    let summary = ok(
+        &[
+            "render",
+            "--resume",
+            "u.plstate",
+            "--spp",
+            "32",
+            "-o",
+            "u.exr",
+        ],
+        dir,
+    );
+    assert!(
+        summary.contains("error not estimated (--error-estimate)"),
+        "{summary}"
+    );
+    assert_eq!(groups_of("u.plstate"), 1);
+    // Shards of one render with and without the groups do not merge.
+    render(
+        dir,
+        &[
+            "--shard",
+            "0/2",
+            "--state",
+            "a0.plstate",
+            "--error-estimate",
+        ],
+    );
+    render(dir, &["--shard", "1/2", "--state", "a1.plstate"]);
+    fails(
+        &["merge", "a0.plstate", "a1.plstate", "-o", "mixed.exr"],
+        dir,
+        "a1.plstate: 1 error group, but a0.plstate has 4 (renders with and without --error-estimate do not merge",
+    );
+    fails(
+        &["merge", "a1.plstate", "a0.plstate", "-o", "mixed.exr"],
+        dir,
+        "a0.plstate: 4 error groups, but a1.plstate has 1",
+    );
+    // Four-group shards merge to the four-group image.
+    render(
+        dir,
+        &[
+            "--shard",
+            "1/2",
+            "--state",
+            "b1.plstate",
+            "--error-estimate",
+        ],
+    );
+    let summary = ok(&["merge", "a0.plstate", "b1.plstate", "-o", "m4.exr"], dir);
+    assert!(summary.contains("relative error"), "{summary}");
+    assert!(bytes(dir.join("m4.exr")) == bytes(dir.join("whole4.exr")));
 }
 
 #[test]
@@ -524,6 +679,8 @@ fn pinned_instruction_sets_repeat_and_agree_within_noise() {
         render(
             dir,
             &[
+                // The comparison below takes its σ from the error groups.
+                "--error-estimate",
                 "--isa",
                 isa,
                 "--state",

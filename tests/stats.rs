@@ -33,7 +33,7 @@ fn stats_parse_and_match_the_summary_line() {
     let text = std::fs::read_to_string(d.path().join("s.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["schema"], "pathlight-render-stats");
-    assert_eq!(v["version"], 3);
+    assert_eq!(v["version"], 4);
     assert_eq!(v["scene"]["path"], "bundled");
     assert_eq!(v["scene"]["triangles"], 84 + 1896 + 3674);
     assert_eq!(v["scene"]["lights"], 1);
@@ -42,6 +42,7 @@ fn stats_parse_and_match_the_summary_line() {
         (Some(40), Some(30))
     );
     assert_eq!(v["settings"]["integrator"], "mis");
+    assert_eq!(v["settings"]["error_groups"], "1");
     assert_eq!(v["settings"]["threads"], "2");
     assert_eq!(v["passes"]["rendered"], 3);
     assert_eq!(v["passes"]["total"], 3);
@@ -69,7 +70,28 @@ fn stats_parse_and_match_the_summary_line() {
         "{mrays} vs {summary}"
     );
     assert!(v["peak_memory_bytes"].as_u64().unwrap() > 1 << 20);
-    // The error estimate, as the summary line prints it.
+    // By default one error group: no estimate, and the summary says how to get one.
+    assert_eq!(v["error_estimate"], serde_json::Value::Null);
+    assert!(
+        summary.contains("error not estimated (--error-estimate)")
+            && !summary.contains("relative error"),
+        "{summary}"
+    );
+    // With --error-estimate, the estimate as the summary line prints it.
+    let out = Command::new(env!("CARGO_BIN_EXE_pathlight"))
+        .args([
+            "render", "--spp", "3", "--width", "40", "--height", "30", "-o", "e.exr",
+        ])
+        .args(["--stats", "e.json", "--error-estimate"])
+        .current_dir(d.path())
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let summary = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{summary}");
+    let text = std::fs::read_to_string(d.path().join("e.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["settings"]["error_groups"], "4");
     let e = &v["error_estimate"];
     let rel = e["relative_standard_error"].as_f64().unwrap();
     assert!(rel > 0.0 && rel < 10.0, "{rel}");
@@ -82,7 +104,7 @@ fn stats_parse_and_match_the_summary_line() {
         "{e} vs {summary}"
     );
     assert!(e["luminance_floor"].as_f64().unwrap() > 0.0);
-    assert_eq!(v["outputs"][0], "a.exr");
+    assert_eq!(v["outputs"][0], "e.exr");
     // A stats path that cannot be written is refused before rendering.
     let bad = Command::new(env!("CARGO_BIN_EXE_pathlight"))
         .args([
@@ -124,4 +146,8 @@ fn images_record_their_settings() {
     );
     assert!(has("pathlight:seed\u{0}5"));
     assert!(has("pathlight:integrator\0mis"));
+    assert!(
+        has("pathlight:error_groups\u{0}1"),
+        "no error_groups text chunk"
+    );
 }

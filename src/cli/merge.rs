@@ -8,7 +8,7 @@ use clap::Args;
 
 use super::outputs::{error_summary, write_outputs};
 use super::{image_metadata, report_dropped};
-use crate::film::{self, Film, LayerSet, PassSet, StateReader};
+use crate::film::{self, ERROR_GROUPS_KEY, Film, LayerSet, PassSet, StateReader};
 
 /// Options of `pathlight merge`.
 #[derive(Args, Debug, Clone)]
@@ -59,6 +59,14 @@ pub fn run(args: &MergeArgs) -> Result<()> {
         let r = StateReader::open(path)?;
         let h = r.header();
         if let Some((what, a, b)) = h.mismatch(&base, !args.force) {
+            if what == ERROR_GROUPS_KEY {
+                bail!(
+                    "{}: {a} error group{}, but {} has {b} (renders with and without --error-estimate do not merge: their samples differ)",
+                    path.display(),
+                    if a == "1" { "" } else { "s" },
+                    args.states[0].display()
+                );
+            }
             bail!(
                 "{}: {what} is {a}, but {} has {b} (not a shard of the same render{})",
                 path.display(),
@@ -103,10 +111,11 @@ pub fn run(args: &MergeArgs) -> Result<()> {
             .map_err(|e| anyhow::anyhow!("{}: layers: {e}", args.states[0].display()))?,
         None => LayerSet::NONE,
     };
-    let mut film = Film::with_surface_layers(
+    let mut film = Film::with_layout(
         base.width as usize,
         base.height as usize,
         base.surface_layers,
+        first.error_groups(),
     );
     for path in &args.states {
         StateReader::open(path)?.add_into(&mut film)?;
@@ -136,7 +145,7 @@ pub fn run(args: &MergeArgs) -> Result<()> {
             args.states.len(),
             film.passes(),
             base.total_passes,
-            error_summary(film.error_estimate()),
+            error_summary(&film, film.error_estimate()),
             film.dropped()
         );
     }

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Result, bail};
 
-use crate::film::{self, ERROR_GROUPS, ErrorEstimate, Film, Image, LayerSet};
+use crate::film::{self, ErrorEstimate, Film, Image, LayerSet};
 
 /// What `--denoise` and `denoise-compare` say in a build without the denoiser.
 pub(super) const DENOISE_HELP: &str = "this pathlight is built without Open Image Denoise: run eval \"$(scripts/oidn-env)\", then cargo build --release --features denoise";
@@ -82,22 +82,25 @@ pub(super) fn write_outputs(
 /// True when the film's error estimate is at most `goal`; looked at once every error group
 /// holds as many passes as the others (so the estimate has its 3 degrees of freedom) and
 /// at least two passes each. An image with no pixel above the floor (all black) has no
-/// error to wait for: it is reached.
+/// error to wait for: it is reached. A film of one error group has no estimate: never.
 pub(super) fn target_reached(film: &Film, goal: f64) -> bool {
     let n = film.passes() as usize;
-    n >= 2 * ERROR_GROUPS
-        && n.is_multiple_of(ERROR_GROUPS)
+    let k = film.error_groups().count();
+    film.estimates_error()
+        && n >= 2 * k
+        && n.is_multiple_of(k)
         && film.error_estimate().is_none_or(|e| e.relative <= goal)
 }
 
-/// The summary line's words for the error estimate.
-pub(super) fn error_summary(e: Option<ErrorEstimate>) -> String {
+/// The summary line's words for the error estimate `e` of `film`.
+pub(super) fn error_summary(film: &Film, e: Option<ErrorEstimate>) -> String {
     match e {
         Some(e) => format!(
             "relative error {:.3} % ({} pixels)",
             100.0 * e.relative,
             e.pixels
         ),
+        None if !film.estimates_error() => "error not estimated (--error-estimate)".into(),
         None => "relative error unknown (fewer than 2 passes, or a black image)".into(),
     }
 }

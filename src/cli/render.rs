@@ -11,7 +11,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::outputs::{DENOISE_HELP, error_summary, target_reached, write_denoised, write_outputs};
 pub use super::render_args::RenderArgs;
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
-use super::stats::{ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, SceneStats, Seconds};
+use super::stats::{
+    ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, STATS_VERSION, SceneStats, Seconds,
+};
 use super::{image_metadata, print_notes, report_dropped, scene_warnings};
 use crate::accel;
 use crate::film::{self, Film, StateHeader, StateReader};
@@ -51,6 +53,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         isa,
         seed,
         layers,
+        error_groups,
     } = choose(args, saved.as_ref())?;
 
     // The scene: the argument, or the one the resumed state names.
@@ -72,7 +75,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let pixels = scene.width as u64 * scene.height as u64;
     if pixels > scene::MAX_SCREEN_PIXELS {
         bail!(
-            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 192 bytes per pixel, 312 with the surface layers)",
+            "{}×{} is {pixels} pixels, over the limit of {} (a film costs 48 bytes per pixel, 192 with the error groups, 120 more with the surface layers)",
             scene.width,
             scene.height,
             scene::MAX_SCREEN_PIXELS
@@ -106,6 +109,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         scene.width as usize,
         scene.height as usize,
         layers.needs_surface() || args.denoise,
+        error_groups,
     )?;
     if args.denoise && !film.has_surface_layers() {
         bail!(
@@ -159,6 +163,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         max_passes: target.as_ref().map(|t| t.end),
         seed,
         layers,
+        error_groups: film.error_groups(),
     };
     let mut header = StateHeader {
         format_version: film::STATE_FORMAT_VERSION,
@@ -285,7 +290,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         settings_map.insert("threads".into(), pool.current_num_threads().to_string());
         RenderStats {
             schema: SCHEMA,
-            version: 3,
+            version: STATS_VERSION,
             pathlight_version: env!("CARGO_PKG_VERSION"),
             scene: SceneStats {
                 path: scene_name(scene_path.as_deref()),
@@ -355,7 +360,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             rays.bounce,
             rays.shadow,
             rays.total() as f64 / secs.max(1e-9) / 1e6,
-            error_summary(error),
+            error_summary(&out.film, error),
             out.film.dropped(),
             rays.below_surface,
             if names.is_empty() {

@@ -33,9 +33,18 @@ pub struct RenderArgs {
     pub time: Option<f64>,
     /// Stop once the image's estimated mean relative standard error is at most E (e.g.
     /// 0.01 for 1 %), checked every 4 passes; with --spp or --time, whichever comes first
-    /// (alone, it renders until the target is reached or Ctrl-C).
+    /// (alone, it renders until the target is reached or Ctrl-C). Implies
+    /// --error-estimate.
     #[arg(long, value_name = "E", conflicts_with_all = ["passes", "shard"])]
     pub target_error: Option<f64>,
+    /// Estimate the image's error: deal the passes to 4 interleaved error groups, each its
+    /// own Sobol scramble, so that the summary and --stats give the relative error (and
+    /// the variance layer can be written). Costs the Sobol sampler some stratification
+    /// (bundled scene: 11 % more variance at 64 passes, 6 % at 256, 2 % at 1024) and 144
+    /// more bytes of film per pixel. Implied by --target-error and --aov variance; a
+    /// resumed render keeps the groups its state has. Default: one group, no estimate.
+    #[arg(long)]
+    pub error_estimate: bool,
     /// Output layers beside the image: any of albedo, normal, depth (the first visible
     /// surface, as denoisers take them) and variance (of each pixel's mean), comma-separated.
     /// EXR outputs hold them as channels; PNG and HDR outputs get NAME.LAYER.EXT files.
@@ -150,6 +159,7 @@ impl Default for RenderArgs {
             spp: None,
             time: None,
             target_error: None,
+            error_estimate: false,
             layers: None,
             denoise: false,
             checkpoints: Vec::new(),

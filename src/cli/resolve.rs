@@ -13,7 +13,7 @@ use super::plan::{resolve_shard, shard_range};
 use super::render::RenderArgs;
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
-use crate::film::{Film, LayerSet, StateHeader, StateReader};
+use crate::film::{ErrorGroups, Film, Layer, LayerSet, StateHeader, StateReader};
 use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
@@ -98,6 +98,54 @@ pub(super) struct Chosen {
     pub isa: Option<Isa>,
     pub seed: u64,
     pub layers: LayerSet,
+    pub error_groups: ErrorGroups,
+}
+
+/// The flag that asks for an error estimate, if any: `--error-estimate`, or what implies
+/// it (`--target-error`, the variance layer).
+fn estimate_asked_by(args: &RenderArgs, layers: LayerSet) -> Option<&'static str> {
+    if args.target_error.is_some() {
+        Some("--target-error")
+    } else if layers.contains(Layer::Variance) {
+        Some("--aov variance")
+    } else if args.error_estimate {
+        Some("--error-estimate")
+    } else {
+        None
+    }
+}
+
+/// The error groups of a render: four where an estimate is asked for, else one; a
+/// resumed render keeps its state's (`saved`, the header of `--resume`'s file), and asking a
+/// one-group state for an estimate is an error naming the file.
+fn choose_error_groups(
+    args: &RenderArgs,
+    layers: LayerSet,
+    saved: Option<&StateHeader>,
+) -> Result<ErrorGroups> {
+    let asked = estimate_asked_by(args, layers);
+    let Some(h) = saved else {
+        return Ok(if asked.is_some() {
+            ErrorGroups::Four
+        } else {
+            ErrorGroups::One
+        });
+    };
+    let state = args
+        .resume
+        .as_deref()
+        .map_or_else(|| "the resumed state".into(), |p| p.display().to_string());
+    let groups = h
+        .error_groups()
+        .map_err(|e| anyhow::anyhow!("{state}: {e}"))?;
+    if let Some(flag) = asked
+        && !groups.estimate_error()
+    {
+        bail!(
+            "{state}: rendered with one error group, so it has no error estimate for {flag} (a resumed render keeps its error groups: start the render with --error-estimate)"
+        );
+    }
+    Ok(groups)
 }
 
 /// The flags' settings, or those of the state being resumed (`saved`).
@@ -173,6 +221,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
     let seed_text = saved.map(|h| h.seed.to_string());
     let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
     let layers = pick("--aov", args.layers, setting("layers"), || LayerSet::NONE)?;
+    let error_groups = choose_error_groups(args, layers, saved)?;
 
     Ok(Chosen {
         strategy,
@@ -185,6 +234,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         isa,
         seed,
         layers,
+        error_groups,
     })
 }
 
@@ -201,13 +251,14 @@ pub(super) struct Plan {
 }
 
 /// The pass plan of `args`, continuing `resumed` if given, for a `width × height` film
-/// (recording the surface layers if `surface`).
+/// of `groups` (recording the surface layers if `surface`).
 pub(super) fn plan(
     args: &RenderArgs,
     resumed: Option<StateReader>,
     width: usize,
     height: usize,
     surface: bool,
+    groups: ErrorGroups,
 ) -> Result<Plan> {
     // --time and --target-error end a render without a pass count.
     let open_ended = args.time.is_some() || args.target_error.is_some();
@@ -259,7 +310,7 @@ pub(super) fn plan(
             (r.into_film()?, end_held, target, total)
         }
         None => {
-            let film = Film::with_surface_layers(width, height, surface);
+            let film = Film::with_layout(width, height, surface, groups);
             if let Some(r) = &args.passes {
                 let total = args.spp.unwrap_or(r.end);
                 if r.end > total {

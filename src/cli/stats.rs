@@ -1,14 +1,14 @@
 //! `render --stats FILE.json`: what a render did, for scripts and farm dashboards.
 //!
-//! Schema `pathlight-render-stats`, version 3 (fields may be added in later versions,
+//! Schema `pathlight-render-stats`, version 4 (fields may be added in later versions,
 //! never renamed or removed):
 //!
 //! | field | meaning |
 //! |---|---|
-//! | `schema`, `version` | `"pathlight-render-stats"`, `3` |
+//! | `schema`, `version` | `"pathlight-render-stats"`, `4` |
 //! | `pathlight_version` | the binary's version |
 //! | `scene` | `path` (or `bundled`), `shapes`, `triangles`, `lights`, `width`, `height` |
-//! | `settings` | the image-changing settings as in a state header, plus `backend`, `seed`, `threads` |
+//! | `settings` | the image-changing settings as in a state header (`error_groups` `"1"` or `"4"`: version 4), plus `backend`, `seed`, `threads` |
 //! | `passes` | `first` rendered, `rendered` by this run, `in_film` (with a resumed state's), `total` of the render |
 //! | `pass_seconds` | wall time of each pass this run rendered, in order |
 //! | `seconds` | `build` (the ray-query structure), `render` (all passes), `denoise` (`null` without `--denoise`; version 2) |
@@ -17,7 +17,7 @@
 //! | `dropped_samples`, `paths_below_surface` | as in the summary line |
 //! | `first_dropped` | `[column, row from the top, pass]` or `null` |
 //! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
-//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2); `mean_variance`, the `variance` layer's mean over pixels and channels (version 3) |
+//! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2); `mean_variance`, the `variance` layer's mean over pixels and channels (version 3); `null` for a render of one error group, the default since version 4 (`--error-estimate`, `--target-error` and `--aov variance` render four) |
 //! | `outputs`, `state` | the files written (layer files included), the state |
 
 use std::collections::BTreeMap;
@@ -113,6 +113,8 @@ impl From<film::ErrorEstimate> for ErrorStats {
 
 /// The schema name.
 pub const SCHEMA: &str = "pathlight-render-stats";
+/// The schema version.
+pub const STATS_VERSION: u32 = 4;
 
 impl RenderStats {
     /// Writes the stats as JSON to `path`: a temporary file beside it, renamed over it.

@@ -13,23 +13,25 @@
 //!   remaining samples). Each stored channel is then below 2^95 in magnitude; a film holds
 //!   at most 2^32 passes (pass indices are `u32`), so every sum stays below 2^127 and an
 //!   `i128` cannot overflow. Merging films adds sums with checked arithmetic all the same.
-//! - The sums are kept per **error group**: pass `p` adds to group `p mod 4`
-//!   ([`ERROR_GROUPS`]). The groups' means are independent estimates of the pixel (the
-//!   Sobol sampler scrambles each group with its own seed), which is what the error
-//!   estimate needs; the image is their sum.
+//! - The sums are kept per **error group**: a film of `K` groups ([`ErrorGroups`]: 1, the
+//!   default, or 4) adds pass `p` to group `p mod K`. The groups' means are independent
+//!   estimates of the pixel (the Sobol sampler scrambles each group with its own seed),
+//!   which is what the error estimate needs; the image is their sum. One group gives no
+//!   estimate and keeps the Sobol sampler's points in one set.
 //! - With the surface layers (albedo, normal, depth), each sample also adds its first
 //!   visible surface's albedo, shading normal and depth, in the same fixed point (depth
 //!   clamped at [`MAX_SAMPLE`]), and the number of samples that hit a surface.
 //!
-//! That is 192 bytes per pixel (three `i128` sums per group), 120 more with the surface
-//! layers, plus a sparse list of the pixels that had samples dropped.
+//! That is 48 bytes per pixel and group (three `i128` sums): 48 with one group, 192 with
+//! four; 120 more with the surface layers; plus a sparse list of the pixels that had
+//! samples dropped.
 
 use std::collections::BTreeMap;
 
 use rayon::prelude::*;
 
-use super::sums::{add3, fixed3};
-use super::{ERROR_GROUPS, Image, PassSet, PixelSums, QUANTUM, SurfaceSample, SurfaceSums};
+use super::sums::{add3, fixed3, rgb_of};
+use super::{ErrorGroups, Image, MAX_ERROR_GROUPS, PassSet, QUANTUM, SurfaceSample, SurfaceSums};
 use crate::math::Vec3;
 
 #[cfg(test)]
@@ -54,38 +56,51 @@ pub struct DroppedAt {
 pub struct Film {
     width: usize,
     height: usize,
-    /// `width * height` sums, row-major, `y = 0` (bottom row) first.
-    pub(super) pixels: Vec<PixelSums>,
+    /// How many error groups the passes are dealt to.
+    pub(super) groups: ErrorGroups,
+    /// `width * height * groups` R, G, B sums, pixel-major (pixel `i`'s group `g` at
+    /// `i * groups + g`), pixels row-major, `y = 0` (bottom row) first.
+    pub(super) sums: Vec<[i128; 3]>,
     /// The surface layers' sums, when the film records them (same order).
     pub(super) surface: Option<Vec<SurfaceSums>>,
     pub(super) passes: PassSet,
-    /// Pixels that had samples dropped, with how many per error group (sparse: in a sound
-    /// render it stays empty).
-    pub(super) dropped: BTreeMap<u32, [u32; ERROR_GROUPS]>,
+    /// Pixels that had samples dropped, with how many per error group (the first
+    /// `groups` entries; sparse: in a sound render it stays empty).
+    pub(super) dropped: BTreeMap<u32, [u32; MAX_ERROR_GROUPS]>,
     pub(super) first_dropped: Option<DroppedAt>,
 }
 
 impl Film {
-    /// An empty film (all sums zero, no passes) of the image alone.
+    /// An empty film (all sums zero, no passes) of the image alone, in one error group.
     pub fn new(width: usize, height: usize) -> Film {
+        Film::with_layout(width, height, false, ErrorGroups::One)
+    }
+
+    /// An empty film in one error group that also records the surface layers (albedo,
+    /// normal, depth) when `surface` is true.
+    pub fn with_surface_layers(width: usize, height: usize, surface: bool) -> Film {
+        Film::with_layout(width, height, surface, ErrorGroups::One)
+    }
+
+    /// An empty film that deals its passes to `groups` error groups and records the
+    /// surface layers when `surface` is true: `48 · groups` bytes per pixel, 120 more with
+    /// the surface layers.
+    pub fn with_layout(width: usize, height: usize, surface: bool, groups: ErrorGroups) -> Film {
         Film {
             width,
             height,
-            pixels: vec![PixelSums::default(); width * height],
-            surface: None,
+            groups,
+            sums: vec![[0; 3]; width * height * groups.count()],
+            surface: surface.then(|| vec![SurfaceSums::default(); width * height]),
             passes: PassSet::new(),
             dropped: BTreeMap::new(),
             first_dropped: None,
         }
     }
 
-    /// An empty film that also records the surface layers (albedo, normal, depth) when
-    /// `surface` is true.
-    pub fn with_surface_layers(width: usize, height: usize, surface: bool) -> Film {
-        Film {
-            surface: surface.then(|| vec![SurfaceSums::default(); width * height]),
-            ..Film::new(width, height)
-        }
+    /// How many error groups the film deals its passes to.
+    pub fn error_groups(&self) -> ErrorGroups {
+        self.groups
     }
 
     /// Width in pixels.
@@ -114,9 +129,22 @@ impl Film {
         &self.passes
     }
 
-    /// The exact sums, row-major, film row 0 (the picture's bottom row) first.
-    pub fn sums(&self) -> &[PixelSums] {
-        &self.pixels
+    /// The exact R, G, B sums in units of [`QUANTUM`], pixel-major: pixel `i`'s group `g`
+    /// at `i * groups + g` ([`Film::error_groups`]), pixels row-major, film row 0 (the
+    /// picture's bottom row) first.
+    pub fn sums(&self) -> &[[i128; 3]] {
+        &self.sums
+    }
+
+    /// Pixel `i`'s sums (row-major index, film row 0 first), one per error group.
+    pub fn pixel_sums(&self, i: usize) -> &[[i128; 3]] {
+        let k = self.groups.count();
+        &self.sums[i * k..(i + 1) * k]
+    }
+
+    /// Number of pixels.
+    pub(super) fn pixel_count(&self) -> usize {
+        self.width * self.height
     }
 
     /// The surface layers' exact sums, if recorded (same order as [`Film::sums`]).
@@ -143,7 +171,7 @@ impl Film {
     ) -> u64 {
         assert_eq!(
             samples.len(),
-            self.pixels.len(),
+            self.pixel_count(),
             "pass size does not match the film"
         );
         assert_eq!(
@@ -155,17 +183,18 @@ impl Film {
             self.passes.insert(pass..pass + 1).is_ok(),
             "pass {pass} added twice"
         );
-        let group = pass as usize % ERROR_GROUPS;
+        let k = self.groups.count();
+        let group = pass as usize % k;
         let dropped: u64 = match (&mut self.surface, surfaces) {
             (Some(layers), Some(surfaces)) => {
                 assert_eq!(surfaces.len(), samples.len(), "surface samples per pixel");
-                self.pixels
-                    .par_iter_mut()
+                self.sums
+                    .par_chunks_mut(k)
                     .zip(layers.par_iter_mut())
                     .zip(samples.par_iter().zip(surfaces.par_iter()))
                     .map(|((sum, layer), (&v, s))| match fixed3(v) {
                         Some(t) => {
-                            add3(&mut sum.groups[group], &t);
+                            add3(&mut sum[group], &t);
                             layer.add(&SurfaceSums::terms(s));
                             0
                         }
@@ -174,12 +203,12 @@ impl Film {
                     .sum()
             }
             _ => self
-                .pixels
-                .par_iter_mut()
+                .sums
+                .par_chunks_mut(k)
                 .zip(samples.par_iter())
                 .map(|(sum, &v)| match fixed3(v) {
                     Some(t) => {
-                        add3(&mut sum.groups[group], &t);
+                        add3(&mut sum[group], &t);
                         0
                     }
                     None => 1,
@@ -219,7 +248,7 @@ impl Film {
         let data = self.top_row_first(|i, n| {
             let n: u64 = n.iter().sum();
             let scale = if n == 0 { 0.0 } else { QUANTUM / n as f64 };
-            self.pixels[i].rgb().map(|c| (c as f64 * scale) as f32)
+            rgb_of(self.pixel_sums(i)).map(|c| (c as f64 * scale) as f32)
         });
         self.image(data)
     }
@@ -234,21 +263,23 @@ impl Film {
     }
 
     /// `f(pixel index, samples per error group)` of every pixel, top row first (the order
-    /// of [`Image`]), where a group's samples are its passes less the pixel's dropped ones.
-    pub(super) fn top_row_first<T>(&self, f: impl Fn(usize, [u64; ERROR_GROUPS]) -> T) -> Vec<T> {
-        let per_group = self.passes.count_by_group::<ERROR_GROUPS>();
-        let mut out = Vec::with_capacity(self.pixels.len());
+    /// of [`Image`]), where a group's samples are its passes less the pixel's dropped ones
+    /// (one entry per group of the film).
+    pub(super) fn top_row_first<T>(&self, f: impl Fn(usize, &[u64]) -> T) -> Vec<T> {
+        let k = self.groups.count();
+        let per_group = self.passes.count_by_group(k);
+        let mut out = Vec::with_capacity(self.pixel_count());
         if self.width > 0 {
             for y in (0..self.height).rev() {
                 out.extend((0..self.width).map(|x| {
                     let i = y * self.width + x;
                     let mut n = per_group;
                     if let Some(d) = self.dropped.get(&(i as u32)) {
-                        for g in 0..ERROR_GROUPS {
+                        for g in 0..k {
                             n[g] = n[g].saturating_sub(u64::from(d[g]));
                         }
                     }
-                    f(i, n)
+                    f(i, &n[..k])
                 }));
             }
         }

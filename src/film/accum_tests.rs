@@ -2,7 +2,7 @@
 
 use super::*;
 use crate::film::sums::to_fixed;
-use crate::film::{Layer, MAX_SAMPLE, StateReader, write_state};
+use crate::film::{ErrorGroups, Layer, MAX_SAMPLE, StateReader, rgb_of, write_state};
 use rand_core::Rng;
 
 /// Deterministic samples with a wide dynamic range: mostly 0..1, some fireflies up to
@@ -42,9 +42,14 @@ fn surface(pixel: usize, pass: u32) -> SurfaceSample {
     }
 }
 
-/// A film of the given passes, recording the surface layers too.
+/// A film of the given passes in one error group, recording the surface layers too.
 fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
-    let mut f = Film::with_surface_layers(w, h, true);
+    film_in(ErrorGroups::One, w, h, passes)
+}
+
+/// [`film_of`] in `groups`.
+fn film_in(groups: ErrorGroups, w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
+    let mut f = Film::with_layout(w, h, true, groups);
     for p in passes {
         let surfaces: Vec<SurfaceSample> = (0..w * h).map(|i| surface(i, p)).collect();
         f.add_pass(p, &pass_samples(w, h, p), Some(&surfaces));
@@ -56,7 +61,8 @@ fn film_of(w: usize, h: usize, passes: impl IntoIterator<Item = u32>) -> Film {
 fn merged(films: &[Film], order: &[usize]) -> Film {
     let dir = tempfile::tempdir().expect("tempdir");
     let header = crate::film::state::test_header(films[0].width(), films[0].height(), 64);
-    let mut out = Film::with_surface_layers(films[0].width(), films[0].height(), true);
+    let (w, h, groups) = (films[0].width(), films[0].height(), films[0].error_groups());
+    let mut out = Film::with_layout(w, h, true, groups);
     for &i in order {
         let path = dir.path().join(format!("s{i}.plstate"));
         write_state(&films[i], &header, &path).expect("write state");
@@ -69,6 +75,7 @@ fn merged(films: &[Film], order: &[usize]) -> Film {
 }
 
 fn assert_same_bits(a: &Film, b: &Film, what: &str) {
+    assert_eq!(a.error_groups(), b.error_groups(), "{what}: error groups");
     assert_eq!(a.sums(), b.sums(), "{what}: sums");
     assert_eq!(a.surface_sums(), b.surface_sums(), "{what}: surface sums");
     assert_eq!(a.dropped, b.dropped, "{what}: dropped samples");
@@ -78,31 +85,102 @@ fn assert_same_bits(a: &Film, b: &Film, what: &str) {
     let bits = |m: &Image| -> Vec<u32> { m.data.iter().flatten().map(|c| c.to_bits()).collect() };
     assert_eq!(bits(&ma), bits(&mb), "{what}: image bits");
     for layer in Layer::ALL {
-        let (la, lb) = (a.layer_image(layer).unwrap(), b.layer_image(layer).unwrap());
-        assert_eq!(bits(&la), bits(&lb), "{what}: {} layer bits", layer.name());
+        let (la, lb) = (a.layer_image(layer), b.layer_image(layer));
+        // One group gives no variance layer; every other layer is there.
+        assert_eq!(
+            la.is_some(),
+            layer != Layer::Variance || a.estimates_error(),
+            "{what}: {} layer",
+            layer.name()
+        );
+        assert_eq!(
+            la.as_ref().map(bits),
+            lb.as_ref().map(bits),
+            "{what}: {} layer bits",
+            layer.name()
+        );
     }
 }
 
 #[test]
 fn any_split_and_merge_order_gives_the_same_bits() {
     let (w, h) = (9, 7);
-    let whole = film_of(w, h, 0..64);
-    assert!(whole.dropped() > 0, "the samples include NaNs");
-    // Passes added in reverse order, in one film.
-    assert_same_bits(&whole, &film_of(w, h, (0..64).rev()), "reversed");
-    for (split, order) in [
-        (std::iter::once(0..64).collect::<Vec<_>>(), vec![0]),
-        (vec![0..1, 1..64], vec![1, 0]),
-        (vec![0..13, 13..30, 30..64], vec![2, 0, 1]),
-        (vec![0..13, 13..30, 30..64], vec![0, 1, 2]),
-    ] {
-        let films: Vec<Film> = split.iter().map(|r| film_of(w, h, r.clone())).collect();
+    for groups in ErrorGroups::ALL {
+        let whole = film_in(groups, w, h, 0..64);
+        assert!(whole.dropped() > 0, "the samples include NaNs");
+        // Passes added in reverse order, in one film.
         assert_same_bits(
             &whole,
-            &merged(&films, &order),
-            &format!("{split:?} in order {order:?}"),
+            &film_in(groups, w, h, (0..64).rev()),
+            &format!("{groups} groups, reversed"),
+        );
+        for (split, order) in [
+            (std::iter::once(0..64).collect::<Vec<_>>(), vec![0]),
+            (vec![0..1, 1..64], vec![1, 0]),
+            (vec![0..13, 13..30, 30..64], vec![2, 0, 1]),
+            (vec![0..13, 13..30, 30..64], vec![0, 1, 2]),
+        ] {
+            let films: Vec<Film> = split
+                .iter()
+                .map(|r| film_in(groups, w, h, r.clone()))
+                .collect();
+            assert_same_bits(
+                &whole,
+                &merged(&films, &order),
+                &format!("{groups} groups, {split:?} in order {order:?}"),
+            );
+        }
+    }
+}
+
+#[test]
+fn the_group_count_changes_no_bit_of_the_image_of_the_same_samples() {
+    // The image is the sum over groups: the same samples in one group or four give the
+    // same integers, so the same mean bits and the same layers (so the independent
+    // sampler, whose numbers do not depend on the groups, renders the same image).
+    let (w, h) = (9, 7);
+    let (one, four) = (
+        film_of(w, h, 0..37),
+        film_in(ErrorGroups::Four, w, h, 0..37),
+    );
+    let bits = |m: &Image| -> Vec<u32> { m.data.iter().flatten().map(|c| c.to_bits()).collect() };
+    assert_eq!(bits(&one.mean()), bits(&four.mean()));
+    for layer in [Layer::Albedo, Layer::Normal, Layer::Depth] {
+        assert_eq!(
+            bits(&one.layer_image(layer).unwrap()),
+            bits(&four.layer_image(layer).unwrap())
         );
     }
+    assert_eq!(one.dropped(), four.dropped());
+    assert_eq!(one.first_dropped(), four.first_dropped());
+    for i in 0..w * h {
+        assert_eq!(
+            rgb_of(one.pixel_sums(i)),
+            rgb_of(four.pixel_sums(i)),
+            "pixel {i}"
+        );
+        assert_eq!(one.pixel_sums(i).len(), 1);
+        assert_eq!(four.pixel_sums(i).len(), 4);
+    }
+    // A film allocates 48 bytes of image sums per pixel and group.
+    assert_eq!(std::mem::size_of_val(one.sums()), 48 * w * h);
+    assert_eq!(std::mem::size_of_val(four.sums()), 4 * 48 * w * h);
+    // A film of four groups takes a state of one only as the error it is.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("one.plstate");
+    write_state(&one, &crate::film::state::test_header(w, h, 64), &path).unwrap();
+    let mut other = Film::with_layout(w, h, true, ErrorGroups::Four);
+    let e = StateReader::open(&path)
+        .unwrap()
+        .add_into(&mut other)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains(
+            "one.plstate: the file holds 1 error group and the render it joins 4 error groups"
+        ),
+        "{e}"
+    );
 }
 
 /// The same sums in f64, as the film kept them before, do depend on the order: the
@@ -207,16 +285,24 @@ fn pass_sets_join_and_refuse_overlaps() {
 
 #[test]
 fn merging_overflowing_sums_is_an_error() {
-    let mut p = PixelSums::default();
-    p.groups[2] = [i128::MAX - 5, 0, 0];
-    let mut one = PixelSums::default();
-    one.groups[2] = [6, 0, 0];
-    assert_eq!(p.checked_add(&one), None);
-    assert_eq!(p.checked_add(&PixelSums::default()), Some(p));
+    use crate::film::sums::{GROUP_BYTES, checked_add_groups, read_group_le, write_groups_le};
+    let p = [
+        [0, 1, 2],
+        [3, 4, 5],
+        [i128::MAX - 5, 0, 0],
+        [-7, i128::MIN, 8],
+    ];
+    let mut one = [[0i128; 3]; 4];
+    one[2] = [6, 0, 0];
+    assert_eq!(checked_add_groups(&mut p.clone(), &one), None);
+    let mut q = p;
+    assert_eq!(checked_add_groups(&mut q, &[[0; 3]; 4]), Some(()));
+    assert_eq!(q, p);
     let mut b = Vec::new();
-    p.write_le(&mut b);
-    assert_eq!(b.len(), PixelSums::BYTES);
-    assert_eq!(PixelSums::read_le(&b), p);
+    write_groups_le(&p, &mut b);
+    assert_eq!(b.len(), 4 * GROUP_BYTES);
+    let back: Vec<[i128; 3]> = b.chunks_exact(GROUP_BYTES).map(read_group_le).collect();
+    assert_eq!(back, p);
     let s = SurfaceSums {
         albedo: [1, -2, 3],
         normal: [i128::MIN, 0, i128::MAX],

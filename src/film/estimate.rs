@@ -1,5 +1,6 @@
 //! The film's error estimate: per pixel, the variance of its mean, from the spread of the
-//! independent means of its [`ERROR_GROUPS`] pass groups.
+//! independent means of its pass groups ([`ErrorGroups::Four`](super::ErrorGroups::Four);
+//! a film of one group has no estimate).
 //!
 //! Pass `p` belongs to group `p mod 4`. With the independent sampler passes are
 //! independent anyway; the Sobol sampler gives each group its own scramble seed and runs
@@ -15,7 +16,7 @@
 //! numerator's expectation is `σ²/N · (1 − Σ w_g²)`), and for `K'` equal groups the usual
 //! `s²/K'` with `K' − 1` degrees of freedom (3 once four passes are in).
 
-use super::{ERROR_GROUPS, Film, Image, QUANTUM};
+use super::{Film, Image, MAX_ERROR_GROUPS, QUANTUM};
 
 /// Pixels whose mean luminance is below this fraction of the image's mean luminance are
 /// left out of the relative error (their relative error is unbounded as the mean → 0).
@@ -41,9 +42,9 @@ pub struct ErrorEstimate {
     pub mean_variance: f64,
 }
 
-/// `Σ w_g² (m_g − m)² / (1 − Σ w_g²)` of group sums `s` and counts `n`, or `None` with
-/// fewer than two groups holding samples.
-fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f64> {
+/// `Σ w_g² (m_g − m)² / (1 − Σ w_g²)` of group sums `s` and counts `n` (one entry per
+/// group), or `None` with fewer than two groups holding samples.
+fn variance_of_mean(s: &[f64], n: &[u64]) -> Option<f64> {
     let groups = n.iter().filter(|&&n| n > 0).count();
     if groups < 2 {
         return None;
@@ -52,7 +53,7 @@ fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f6
     let total = total as f64;
     let mean = s.iter().sum::<f64>() / total;
     let (mut spread, mut w2) = (0.0, 0.0);
-    for (&s, n) in s.iter().zip(n).filter(|(_, n)| *n > 0) {
+    for (&s, &n) in s.iter().zip(n).filter(|(_, n)| **n > 0) {
         let w = n as f64 / total;
         let d = s / n as f64 - mean;
         spread += w * w * d * d;
@@ -65,33 +66,42 @@ fn variance_of_mean(s: [f64; ERROR_GROUPS], n: [u64; ERROR_GROUPS]) -> Option<f6
 impl Film {
     /// Per pixel (top row first), the estimated variance of the mean of each channel and of
     /// the luminance, with the mean luminance: `None` where fewer than two error groups
-    /// hold samples.
+    /// hold samples (everywhere in a film of one group).
     fn pixel_variances(&self) -> Vec<Option<([f64; 3], f64, f64)>> {
+        let k = self.groups.count();
         self.top_row_first(|i, n| {
-            let g = &self.pixels[i].groups;
-            let channel = |c: usize| -> [f64; ERROR_GROUPS] {
-                std::array::from_fn(|k| g[k][c] as f64 * QUANTUM)
+            let g = self.pixel_sums(i);
+            let channel = |c: usize| -> [f64; MAX_ERROR_GROUPS] {
+                std::array::from_fn(|j| g.get(j).map_or(0.0, |s| s[c] as f64 * QUANTUM))
             };
             let (r, gr, b) = (channel(0), channel(1), channel(2));
-            let lum: [f64; ERROR_GROUPS] = std::array::from_fn(|k| {
-                LUMINANCE[0] * r[k] + LUMINANCE[1] * gr[k] + LUMINANCE[2] * b[k]
+            let lum: [f64; MAX_ERROR_GROUPS] = std::array::from_fn(|j| {
+                LUMINANCE[0] * r[j] + LUMINANCE[1] * gr[j] + LUMINANCE[2] * b[j]
             });
             let samples: u64 = n.iter().sum();
             let mean_y = lum.iter().sum::<f64>() / samples.max(1) as f64;
             Some((
                 [
-                    variance_of_mean(r, n)?,
-                    variance_of_mean(gr, n)?,
-                    variance_of_mean(b, n)?,
+                    variance_of_mean(&r[..k], n)?,
+                    variance_of_mean(&gr[..k], n)?,
+                    variance_of_mean(&b[..k], n)?,
                 ],
-                variance_of_mean(lum, n)?,
+                variance_of_mean(&lum[..k], n)?,
                 mean_y,
             ))
         })
     }
 
+    /// True when the film's error groups give an error estimate (a film of
+    /// [`ErrorGroups::Four`](super::ErrorGroups::Four); the estimate itself needs two
+    /// passes too).
+    pub fn estimates_error(&self) -> bool {
+        self.groups.estimate_error()
+    }
+
     /// The `variance` layer: per pixel and channel, the estimated variance of the pixel's
-    /// mean (top row first); NaN where it cannot be estimated yet (fewer than two passes).
+    /// mean (top row first); NaN where it cannot be estimated (fewer than two passes, or
+    /// a film of one error group: see [`Film::estimates_error`]).
     pub fn variance_image(&self) -> Image {
         let data = self
             .pixel_variances()
@@ -102,7 +112,7 @@ impl Film {
     }
 
     /// Per pixel (top row first), the estimated variance of the pixel's mean luminance;
-    /// NaN where it cannot be estimated yet (fewer than two passes).
+    /// NaN where it cannot be estimated (fewer than two passes, or one error group).
     pub fn luminance_variance_of_mean(&self) -> Vec<f64> {
         self.pixel_variances()
             .into_iter()
@@ -111,7 +121,8 @@ impl Film {
     }
 
     /// The image's mean relative standard error (see [`ErrorEstimate`]); `None` before two
-    /// error groups hold samples or when no pixel is above the floor.
+    /// error groups hold samples (always with one group) or when no pixel is above the
+    /// floor.
     pub fn error_estimate(&self) -> Option<ErrorEstimate> {
         // One walk over the film: each pixel's variances and mean luminance together.
         let known: Vec<([f64; 3], f64, f64)> =
@@ -145,17 +156,19 @@ impl Film {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::film::ErrorGroups;
     use crate::math::Vec3;
 
     #[test]
     fn equal_groups_give_the_sample_variance_over_k() {
         // Group means 1, 2, 3, 6 (one pass each): s² = 14/3, variance of the mean s²/4.
-        let v = variance_of_mean([1.0, 2.0, 3.0, 6.0], [1; 4]).unwrap();
+        let v = variance_of_mean(&[1.0, 2.0, 3.0, 6.0], &[1; 4]).unwrap();
         assert!((v - 14.0 / 12.0).abs() < 1e-12, "{v}");
         // Two passes per group, sums doubled: the same means, the same estimate.
-        let v2 = variance_of_mean([2.0, 4.0, 6.0, 12.0], [2; 4]).unwrap();
+        let v2 = variance_of_mean(&[2.0, 4.0, 6.0, 12.0], &[2; 4]).unwrap();
         assert!((v2 - v).abs() < 1e-12, "{v2}");
-        assert_eq!(variance_of_mean([5.0, 0.0, 0.0, 0.0], [1, 0, 0, 0]), None);
+        assert_eq!(variance_of_mean(&[5.0, 0.0, 0.0, 0.0], &[1, 0, 0, 0]), None);
+        assert_eq!(variance_of_mean(&[5.0], &[3]), None);
     }
 
     #[test]
@@ -176,9 +189,8 @@ mod tests {
             let trials = 40_000;
             let mut sum = 0.0;
             for _ in 0..trials {
-                let s: [f64; ERROR_GROUPS] =
-                    std::array::from_fn(|g| (0..n[g]).map(|_| normal()).sum());
-                sum += variance_of_mean(s, n).unwrap();
+                let s: [f64; 4] = std::array::from_fn(|g| (0..n[g]).map(|_| normal()).sum());
+                sum += variance_of_mean(&s, &n).unwrap();
             }
             let ratio = sum / trials as f64 * total as f64;
             assert!((ratio - 1.0).abs() < 0.03, "groups {n:?}: {ratio}");
@@ -189,7 +201,7 @@ mod tests {
     fn the_film_groups_passes_by_index() {
         // Pass p holds the value p: groups 0..3 hold passes {0,4}, {1,5}, {2,6}, {3,7},
         // means 2, 3, 4, 5; variance of the mean = (1/4)·s² = (1/4)·(5/3).
-        let mut film = Film::new(1, 1);
+        let mut film = Film::with_layout(1, 1, false, ErrorGroups::Four);
         for p in 0..8 {
             film.add_pass(p, &[Vec3::splat(p as f32)], None);
         }
@@ -205,9 +217,27 @@ mod tests {
         );
         assert_eq!(e.pixels, 1);
         assert!((e.mean_variance - 5.0 / 12.0).abs() < 1e-9, "{e:?}");
-        let mut one = Film::new(1, 1);
+        let mut one = Film::with_layout(1, 1, false, ErrorGroups::Four);
         one.add_pass(0, &[Vec3::ONE], None);
         assert!(one.variance_image().data[0][0].is_nan());
         assert_eq!(one.error_estimate(), None);
+    }
+
+    #[test]
+    fn a_film_of_one_group_has_no_estimate() {
+        // The same passes as above in one group: the image is the same, the estimate none.
+        let mut four = Film::with_layout(1, 1, false, ErrorGroups::Four);
+        let mut one = Film::new(1, 1);
+        for p in 0..8 {
+            four.add_pass(p, &[Vec3::splat(p as f32)], None);
+            one.add_pass(p, &[Vec3::splat(p as f32)], None);
+        }
+        assert_eq!(one.error_groups(), ErrorGroups::One);
+        assert!(!one.estimates_error() && four.estimates_error());
+        assert_eq!(one.mean(), four.mean());
+        assert_eq!(one.sums(), &[[28i128 << 40; 3]]);
+        assert_eq!(one.error_estimate(), None);
+        assert!(one.variance_image().data[0].iter().all(|c| c.is_nan()));
+        assert!(one.luminance_variance_of_mean()[0].is_nan());
     }
 }

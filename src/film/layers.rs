@@ -135,10 +135,11 @@ pub struct LayerImage {
 }
 
 impl Film {
-    /// The image of `layer`, or `None` for a surface layer the film does not record.
+    /// The image of `layer`, or `None` for a layer the film cannot give: a surface layer
+    /// it does not record, or the variance of a film of one error group.
     pub fn layer_image(&self, layer: Layer) -> Option<Image> {
         if layer == Layer::Variance {
-            return Some(self.variance_image());
+            return self.estimates_error().then(|| self.variance_image());
         }
         let surface = self.surface.as_ref()?;
         let data = self.top_row_first(|i, n| {

@@ -42,11 +42,13 @@ pub use io::{
 pub use layers::{Layer, LayerImage, LayerSet, tagged_path, write_layered};
 pub use passes::PassSet;
 pub use state::{
-    STATE_FORMAT_VERSION, STATE_MAGIC, StateError, StateHeader, check_state_path, write_state,
+    ERROR_GROUPS_KEY, LEGACY_STATE_FORMAT_VERSION, STATE_FORMAT_VERSION, STATE_MAGIC, StateError,
+    StateHeader, check_state_path, write_state,
 };
 pub use state_read::StateReader;
 pub use sums::{
-    ERROR_GROUPS, FRACTION_BITS, MAX_SAMPLE, PixelSums, QUANTUM, SurfaceSample, SurfaceSums,
+    ErrorGroups, FRACTION_BITS, MAX_ERROR_GROUPS, MAX_SAMPLE, QUANTUM, SurfaceSample, SurfaceSums,
+    rgb_of,
 };
 
 /// Errors from writing, reading or comparing images. File errors name the file.

@@ -3,6 +3,8 @@
 use std::fmt;
 use std::ops::Range;
 
+use super::MAX_ERROR_GROUPS;
+
 /// A set of pass indices as sorted, disjoint, non-adjacent half-open ranges.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct PassSet {
@@ -60,16 +62,20 @@ impl PassSet {
         Ok(())
     }
 
-    /// How many of the passes are in each error group (pass `p` is in group
-    /// `p mod groups`).
-    pub fn count_by_group<const K: usize>(&self) -> [u64; K] {
-        let mut n = [0u64; K];
+    /// How many of the passes are in each of `k` error groups (pass `p` is in group
+    /// `p mod k`): the first `k` entries, the others 0.
+    ///
+    /// # Panics
+    /// If `k` is 0 or above [`MAX_ERROR_GROUPS`].
+    pub fn count_by_group(&self, k: usize) -> [u64; MAX_ERROR_GROUPS] {
+        assert!((1..=MAX_ERROR_GROUPS).contains(&k), "{k} error groups");
+        let mut n = [0u64; MAX_ERROR_GROUPS];
         for r in &self.ranges {
             let (a, b) = (u64::from(r.start), u64::from(r.end));
-            for (g, n) in n.iter_mut().enumerate() {
+            for (g, n) in n[..k].iter_mut().enumerate() {
                 let g = g as u64;
-                // Passes p in [a, b) with p ≡ g (mod K): ⌈(b − g)/K⌉ − ⌈(a − g)/K⌉, for p ≥ g.
-                let upto = |x: u64| if x > g { (x - g).div_ceil(K as u64) } else { 0 };
+                // Passes p in [a, b) with p ≡ g (mod k): ⌈(b − g)/k⌉ − ⌈(a − g)/k⌉, for p ≥ g.
+                let upto = |x: u64| if x > g { (x - g).div_ceil(k as u64) } else { 0 };
                 *n += upto(b) - upto(a);
             }
         }

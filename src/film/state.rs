@@ -8,11 +8,14 @@
 //! | 8 | magic `PLSTATE\n` |
 //! | 4 | header length `H` (at most 1 MiB) |
 //! | `H` | the [`StateHeader`], UTF-8 JSON |
-//! | 192 per pixel | [`PixelSums`]: r, g, b (`i128`) of each of the 4 error groups, film row 0 (bottom) first |
+//! | 48 × K per pixel | r, g, b (`i128`) of each of the K error groups, film row 0 (bottom) first |
 //! | 120 per pixel | only with `surface_layers`: [`SurfaceSums`] (albedo, normal, depth: `i128`; hits: `u64`) |
-//! | 20 per entry | dropped samples: pixel (`u32`), count per error group (4 × `u32`), `dropped_pixels` entries |
+//! | 4 + 4 × K per entry | dropped samples: pixel (`u32`), count per error group (K × `u32`), `dropped_pixels` entries |
 //! | 32 | BLAKE3 of every byte before it |
 //!
+//! K, the film's [`ErrorGroups`] (1 or 4), is the header's `error_groups` setting
+//! ([`ERROR_GROUPS_KEY`]). Format 2, the layout before the count was a setting, always
+//! had 4 groups and no such setting; this build reads it as 4 groups and writes format 3.
 //! The header also holds the BLAKE3 of the data (pixels and dropped entries). Files are
 //! written to a temporary file beside the target and renamed over it.
 
@@ -25,7 +28,8 @@ use serde::{Deserialize, Serialize};
 
 use super::FilmError;
 use super::io::{existing_parent, temp_file_in};
-use super::{ERROR_GROUPS, Film, PassSet, PixelSums, SurfaceSums};
+use super::sums::GROUP_BYTES;
+use super::{ErrorGroups, Film, PassSet, SurfaceSums};
 
 #[cfg(test)]
 #[path = "state_tests.rs"]
@@ -33,13 +37,26 @@ mod tests;
 
 /// The first bytes of every state file.
 pub const STATE_MAGIC: &[u8; 8] = b"PLSTATE\n";
-/// The layout version this build reads and writes.
-pub const STATE_FORMAT_VERSION: u32 = 2;
+/// The layout version this build writes (it also reads [`LEGACY_STATE_FORMAT_VERSION`]).
+pub const STATE_FORMAT_VERSION: u32 = 3;
+/// The previous layout, read as a film of four error groups.
+pub const LEGACY_STATE_FORMAT_VERSION: u32 = 2;
+/// The settings key of the film's error group count (`"1"` or `"4"`), which the layout
+/// depends on.
+pub const ERROR_GROUPS_KEY: &str = "error_groups";
 pub(super) const MAX_HEADER_BYTES: u32 = 1 << 20;
-pub(super) const PIXEL_BYTES: u64 = PixelSums::BYTES as u64;
 pub(super) const SURFACE_BYTES: u64 = SurfaceSums::BYTES as u64;
-pub(super) const DROPPED_BYTES: u64 = 4 + 4 * ERROR_GROUPS as u64;
 pub(super) const TRAILER_BYTES: u64 = 32;
+
+/// Bytes per pixel of the image sums of a film of `groups`.
+pub(super) fn pixel_bytes(groups: ErrorGroups) -> u64 {
+    (GROUP_BYTES * groups.count()) as u64
+}
+
+/// Bytes per entry of the dropped-sample list of a film of `groups`.
+pub(super) fn dropped_bytes(groups: ErrorGroups) -> u64 {
+    4 + 4 * groups.count() as u64
+}
 
 /// What a state file's sums are: everything that must agree for two states to merge.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -65,7 +82,8 @@ pub struct StateHeader {
     pub target: [u32; 2],
     /// The passes the file holds, as sorted half-open `[start, end)` ranges.
     pub passes: Vec<[u32; 2]>,
-    /// Every setting that changes the image (integrator, sampler, roulette, …), by name.
+    /// Every setting that changes the image (integrator, sampler, roulette, …), by name;
+    /// `error_groups` ([`ERROR_GROUPS_KEY`]) also sets the layout.
     pub settings: BTreeMap<String, String>,
     /// The backend and what may change its rounding (Embree version, instruction set).
     pub backend: BTreeMap<String, String>,
@@ -102,8 +120,19 @@ impl StateHeader {
         self.target[0]..self.target[1]
     }
 
+    /// The film's error groups, from the `error_groups` setting (a header read by
+    /// [`super::StateReader`] always has a valid one: a format-2 file's is set to 4).
+    pub fn error_groups(&self) -> Result<ErrorGroups, String> {
+        match self.settings.get(ERROR_GROUPS_KEY) {
+            Some(s) => s.parse(),
+            None => Err(format!("no {ERROR_GROUPS_KEY} setting")),
+        }
+    }
+
     /// The first field that differs from `other` among those that must agree for a merge
-    /// (`backend` only when `with_backend`), as (name, this value, other value).
+    /// (`backend` only when `with_backend`), as (name, this value, other value). The error
+    /// groups come last, named [`ERROR_GROUPS_KEY`]: a merge names a different setting
+    /// (such as the layers that implied the groups) before them.
     pub fn mismatch(
         &self,
         other: &StateHeader,
@@ -144,24 +173,34 @@ impl StateHeader {
                 other.total_passes.to_string(),
             )
         })
-        .or_else(|| map_mismatch(&self.settings, &other.settings))
+        .or_else(|| map_mismatch(&self.settings, &other.settings, ERROR_GROUPS_KEY))
         .or_else(|| {
             with_backend
-                .then(|| map_mismatch(&self.backend, &other.backend))
+                .then(|| map_mismatch(&self.backend, &other.backend, ""))
                 .flatten()
+        })
+        .or_else(|| {
+            let groups = |h: &StateHeader| {
+                h.settings
+                    .get(ERROR_GROUPS_KEY)
+                    .cloned()
+                    .unwrap_or_else(|| "(none)".into())
+            };
+            pair(ERROR_GROUPS_KEY, groups(self), groups(other))
         })
     }
 }
 
-/// The first key whose value differs between two maps.
+/// The first key but `skip` whose value differs between two maps.
 fn map_mismatch(
     a: &BTreeMap<String, String>,
     b: &BTreeMap<String, String>,
+    skip: &str,
 ) -> Option<(String, String, String)> {
     let none = || "(none)".to_string();
     a.keys()
         .chain(b.keys())
-        .find(|k| a.get(*k) != b.get(*k))
+        .find(|k| k.as_str() != skip && a.get(*k) != b.get(*k))
         .map(|k| {
             (
                 k.clone(),
@@ -208,14 +247,19 @@ pub fn check_state_path(path: &Path) -> Result<(), StateError> {
     Ok(super::io::check_writable(path)?)
 }
 
-/// Fills in `header`'s pass list, dropped-sample fields and data checksum from `film`, and
-/// writes both to `path` atomically (temporary file, flush, rename).
+/// Fills in `header`'s format version, size, pass list, error groups, dropped-sample
+/// fields and data checksum from `film`, and writes both to `path` atomically (temporary
+/// file, flush, rename).
 pub fn write_state(film: &Film, header: &StateHeader, path: &Path) -> Result<(), StateError> {
     let io_err = |source| StateError::Io {
         path: path.to_path_buf(),
         source,
     };
     let mut header = header.clone();
+    header.format_version = STATE_FORMAT_VERSION;
+    header
+        .settings
+        .insert(ERROR_GROUPS_KEY.into(), film.error_groups().to_string());
     header.width = film.width() as u32;
     header.height = film.height() as u32;
     header.passes = film
@@ -255,12 +299,12 @@ pub fn write_state(film: &Film, header: &StateHeader, path: &Path) -> Result<(),
 }
 
 fn write_data(film: &Film, out: &mut impl Write) -> io::Result<()> {
-    let mut buf = Vec::with_capacity(PixelSums::BYTES * 4096);
-    for chunk in film.pixels.chunks(4096) {
+    let k = film.error_groups().count();
+    let mut buf = Vec::with_capacity(GROUP_BYTES * 4096);
+    // Pixel-major, as the film keeps them: pixel 0's groups, then pixel 1's, …
+    for chunk in film.sums.chunks(4096) {
         buf.clear();
-        for p in chunk {
-            p.write_le(&mut buf);
-        }
+        super::sums::write_groups_le(chunk, &mut buf);
         out.write_all(&buf)?;
     }
     if let Some(surface) = &film.surface {
@@ -274,7 +318,7 @@ fn write_data(film: &Film, out: &mut impl Write) -> io::Result<()> {
     }
     for (&pixel, counts) in &film.dropped {
         out.write_all(&pixel.to_le_bytes())?;
-        for n in counts {
+        for n in &counts[..k] {
             out.write_all(&n.to_le_bytes())?;
         }
     }

@@ -6,10 +6,12 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use super::state::{
-    DROPPED_BYTES, MAX_HEADER_BYTES, PIXEL_BYTES, STATE_FORMAT_VERSION, STATE_MAGIC, SURFACE_BYTES,
-    StateError, StateHeader, TRAILER_BYTES, invalid,
+    ERROR_GROUPS_KEY, LEGACY_STATE_FORMAT_VERSION, MAX_HEADER_BYTES, STATE_FORMAT_VERSION,
+    STATE_MAGIC, SURFACE_BYTES, StateError, StateHeader, TRAILER_BYTES, dropped_bytes, invalid,
+    pixel_bytes,
 };
-use super::{DroppedAt, ERROR_GROUPS, Film, PassSet, PixelSums, SurfaceSums};
+use super::sums::{GROUP_BYTES, checked_add_groups, read_group_le};
+use super::{DroppedAt, ErrorGroups, Film, MAX_ERROR_GROUPS, PassSet, SurfaceSums};
 
 /// An open state file whose header has been read and checked; [`StateReader::add_into`]
 /// streams its data into a film.
@@ -17,14 +19,16 @@ pub struct StateReader {
     path: PathBuf,
     header: StateHeader,
     passes: PassSet,
+    groups: ErrorGroups,
     file: BufReader<File>,
     /// BLAKE3 of every byte read so far (for the trailer).
     whole: blake3::Hasher,
 }
 
 impl StateReader {
-    /// Opens `path` and reads its header: the magic, the version, a parseable header whose
-    /// pass ranges are sound, and a file size that matches the header exactly.
+    /// Opens `path` and reads its header: the magic, the version (3, or 2 read as four
+    /// error groups), a parseable header whose pass ranges and error groups are sound, and
+    /// a file size that matches the header exactly.
     pub fn open(path: &Path) -> Result<StateReader, StateError> {
         let io_err = |source| StateError::Io {
             path: path.to_path_buf(),
@@ -63,16 +67,38 @@ impl StateReader {
             .and_then(|v| v.get("format_version")?.as_u64());
         if let Some(v) = version
             && v != u64::from(STATE_FORMAT_VERSION)
+            && v != u64::from(LEGACY_STATE_FORMAT_VERSION)
         {
             return Err(invalid(
                 path,
                 format!(
-                    "state format version {v}, but this pathlight reads version {STATE_FORMAT_VERSION}"
+                    "state format version {v}, but this pathlight reads versions {LEGACY_STATE_FORMAT_VERSION} and {STATE_FORMAT_VERSION}"
                 ),
             ));
         }
-        let header: StateHeader = serde_json::from_slice(&json)
+        let mut header: StateHeader = serde_json::from_slice(&json)
             .map_err(|e| invalid(path, format!("damaged header: {e}")))?;
+        // Format 2 had four error groups and no setting for them; format 3 names its count.
+        let legacy = header.format_version == LEGACY_STATE_FORMAT_VERSION;
+        let groups = match (legacy, header.settings.get(ERROR_GROUPS_KEY)) {
+            (true, None) => {
+                header
+                    .settings
+                    .insert(ERROR_GROUPS_KEY.into(), ErrorGroups::Four.to_string());
+                ErrorGroups::Four
+            }
+            (true, Some(_)) => {
+                return Err(invalid(
+                    path,
+                    format!(
+                        "damaged header: a format {LEGACY_STATE_FORMAT_VERSION} state has no {ERROR_GROUPS_KEY} setting"
+                    ),
+                ));
+            }
+            (false, _) => header
+                .error_groups()
+                .map_err(|e| invalid(path, format!("damaged header: {e}")))?,
+        };
         let passes = header.pass_set().ok_or_else(|| {
             invalid(
                 path,
@@ -119,13 +145,13 @@ impl StateReader {
         }
         let expected = 12
             + u64::from(len)
-            + pixels * PIXEL_BYTES
+            + pixels * pixel_bytes(groups)
             + if header.surface_layers {
                 pixels * SURFACE_BYTES
             } else {
                 0
             }
-            + header.dropped_pixels * DROPPED_BYTES
+            + header.dropped_pixels * dropped_bytes(groups)
             + TRAILER_BYTES;
         if meta.len() != expected {
             return Err(invalid(
@@ -145,6 +171,7 @@ impl StateReader {
             path: path.to_path_buf(),
             header,
             passes,
+            groups,
             file,
             whole,
         })
@@ -158,6 +185,11 @@ impl StateReader {
     /// The passes the file holds.
     pub fn passes(&self) -> &PassSet {
         &self.passes
+    }
+
+    /// The error groups of the file's film.
+    pub fn error_groups(&self) -> ErrorGroups {
+        self.groups
     }
 
     /// The file.
@@ -194,6 +226,20 @@ impl StateReader {
                 ));
             }
         }
+        if film.error_groups() != self.groups {
+            let n = |g: ErrorGroups| match g {
+                ErrorGroups::One => "1 error group".to_string(),
+                g => format!("{g} error groups"),
+            };
+            return Err(invalid(
+                &path,
+                format!(
+                    "the file holds {} and the render it joins {}",
+                    n(self.groups),
+                    n(film.error_groups())
+                ),
+            ));
+        }
         if film.has_surface_layers() != self.header.surface_layers {
             let (file, film) = if self.header.surface_layers {
                 ("holds", "does not")
@@ -221,22 +267,29 @@ impl StateReader {
         // Every sum the file holds is bounded by its own samples: each term is below 2^95
         // (see `sums`). A file that says otherwise is damaged (or made up), and taking it
         // would break the bound the film's sums rely on.
-        let own = self.passes.count_by_group::<ERROR_GROUPS>();
+        let k = self.groups.count();
+        let own = self.passes.count_by_group(k);
         let bound = |samples: u64| -> u128 { u128::from(samples) << 95 };
         let within = |v: i128, samples: u64| v.unsigned_abs() <= bound(samples);
-        let mut buf = vec![0u8; PixelSums::BYTES * 4096];
-        for chunk in film.pixels.chunks_mut(4096) {
-            let bytes = &mut buf[..chunk.len() * PixelSums::BYTES];
+        // Whole pixels per chunk (4096 pixels of one group, 1024 of four).
+        let per_chunk = 4096 / k * k;
+        let mut buf = vec![0u8; GROUP_BYTES * per_chunk];
+        let mut add = [[0i128; 3]; MAX_ERROR_GROUPS];
+        for chunk in film.sums.chunks_mut(per_chunk) {
+            let bytes = &mut buf[..chunk.len() * GROUP_BYTES];
             read(bytes)?;
-            for (dst, src) in chunk.iter_mut().zip(bytes.chunks_exact(PixelSums::BYTES)) {
-                let add = PixelSums::read_le(src);
-                let sound =
-                    (0..ERROR_GROUPS).all(|g| add.groups[g].iter().all(|&c| within(c, own[g])));
+            for (dst, src) in chunk
+                .chunks_exact_mut(k)
+                .zip(bytes.chunks_exact(GROUP_BYTES * k))
+            {
+                for (g, b) in src.chunks_exact(GROUP_BYTES).enumerate() {
+                    add[g] = read_group_le(b);
+                }
+                let sound = (0..k).all(|g| add[g].iter().all(|&c| within(c, own[g])));
                 if !sound {
                     return Err(damaged("a pixel sum is larger than its passes allow"));
                 }
-                *dst = dst
-                    .checked_add(&add)
+                checked_add_groups(dst, &add[..k])
                     .ok_or_else(|| damaged("a pixel sum overflows"))?;
             }
         }
@@ -265,21 +318,23 @@ impl StateReader {
                 }
             }
         }
-        let pixels = film.pixels.len();
+        let pixels = film.pixel_count();
         for _ in 0..self.header.dropped_pixels {
-            let mut e = [0u8; DROPPED_BYTES as usize];
-            read(&mut e)?;
+            let mut e = [0u8; 4 + 4 * MAX_ERROR_GROUPS];
+            let e = &mut e[..dropped_bytes(self.groups) as usize];
+            read(e)?;
             let word = |i: usize| u32::from_le_bytes(e[4 * i..4 * i + 4].try_into().expect("4"));
             let pixel = word(0);
-            let counts: [u32; ERROR_GROUPS] = std::array::from_fn(|g| word(g + 1));
+            let counts: [u32; MAX_ERROR_GROUPS] =
+                std::array::from_fn(|g| if g < k { word(g + 1) } else { 0 });
             if pixel as usize >= pixels || counts.iter().all(|&n| n == 0) {
                 return Err(damaged("a dropped-sample entry is out of range"));
             }
-            if (0..ERROR_GROUPS).any(|g| u64::from(counts[g]) > own[g]) {
+            if (0..k).any(|g| u64::from(counts[g]) > own[g]) {
                 return Err(damaged("more dropped samples than passes"));
             }
             let slot = film.dropped.entry(pixel).or_default();
-            for g in 0..ERROR_GROUPS {
+            for g in 0..k {
                 slot[g] = slot[g]
                     .checked_add(counts[g])
                     .ok_or_else(|| damaged("dropped-sample count overflows"))?;
@@ -308,10 +363,11 @@ impl StateReader {
 
     /// Reads the whole file into a new film.
     pub fn into_film(self) -> Result<Film, StateError> {
-        let mut film = Film::with_surface_layers(
+        let mut film = Film::with_layout(
             self.header.width as usize,
             self.header.height as usize,
             self.header.surface_layers,
+            self.groups,
         );
         self.add_into(&mut film)?;
         Ok(film)

@@ -1,19 +1,40 @@
 //! State files: what a damaged, truncated or foreign file gets.
 
 use super::*;
-use crate::film::{DroppedAt, StateReader};
+use crate::film::{DroppedAt, ErrorGroups, StateReader};
 use crate::math::Vec3;
 
-fn written(dir: &Path) -> (PathBuf, Film) {
-    let mut film = Film::new(4, 3);
+/// A 4×3 film of `groups` with passes 0..3 (pixel 5 NaN), written as `NAME.plstate`.
+fn written_in(dir: &Path, groups: ErrorGroups, name: &str) -> (PathBuf, Film) {
+    let mut film = Film::with_layout(4, 3, false, groups);
     for p in 0..3 {
         let mut s = vec![Vec3::new(0.25, 0.5 * p as f32, 2.0); 12];
         s[5] = Vec3::splat(f32::NAN);
         film.add_pass(p, &s, None);
     }
-    let path = dir.join("a.plstate");
+    let path = dir.join(format!("{name}.plstate"));
     write_state(&film, &test_header(4, 3, 8), &path).expect("write");
     (path, film)
+}
+
+fn written(dir: &Path) -> (PathBuf, Film) {
+    written_in(dir, ErrorGroups::One, "a")
+}
+
+/// `bytes` of a state with its header JSON changed by `edit` and the whole-file checksum
+/// made right again (the data and its checksum are left as they are).
+fn with_header(bytes: &[u8], edit: impl FnOnce(&mut serde_json::Value)) -> Vec<u8> {
+    let hlen = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+    let mut v: serde_json::Value = serde_json::from_slice(&bytes[12..12 + hlen]).unwrap();
+    edit(&mut v);
+    let json = serde_json::to_vec_pretty(&v).unwrap();
+    let mut out = bytes[..8].to_vec();
+    out.extend((json.len() as u32).to_le_bytes());
+    out.extend(&json);
+    out.extend(&bytes[12 + hlen..bytes.len() - 32]);
+    let trailer = blake3::hash(&out);
+    out.extend(trailer.as_bytes());
+    out
 }
 
 fn err_of(path: &Path) -> String {
@@ -26,15 +47,120 @@ fn err_of(path: &Path) -> String {
 #[test]
 fn round_trip_keeps_every_bit() {
     let dir = tempfile::tempdir().unwrap();
-    let (path, film) = written(dir.path());
-    let r = StateReader::open(&path).unwrap();
-    assert_eq!(r.header().passes, vec![[0, 3]]);
-    assert_eq!(r.header().dropped_pixels, 1);
-    assert_eq!(r.header().first_dropped, Some([0, 5]));
+    for groups in ErrorGroups::ALL {
+        let (path, film) = written_in(dir.path(), groups, &format!("g{groups}"));
+        let r = StateReader::open(&path).unwrap();
+        assert_eq!(r.header().format_version, STATE_FORMAT_VERSION);
+        assert_eq!(r.header().passes, vec![[0, 3]]);
+        assert_eq!(r.header().dropped_pixels, 1);
+        assert_eq!(r.header().first_dropped, Some([0, 5]));
+        assert_eq!(r.header().error_groups(), Ok(groups));
+        assert_eq!(r.error_groups(), groups);
+        let back = r.into_film().unwrap();
+        assert_eq!(back.error_groups(), groups);
+        assert_eq!(back.sums(), film.sums());
+        assert_eq!(back.dropped, film.dropped);
+        assert_eq!(back.dropped(), 3);
+        assert_eq!(back.mean(), film.mean());
+        // 48 bytes per pixel and group, one dropped entry of 4 + 4 per group.
+        let hlen = u32::from_le_bytes(std::fs::read(&path).unwrap()[8..12].try_into().unwrap());
+        let k = groups.count() as u64;
+        assert_eq!(
+            std::fs::metadata(&path).unwrap().len(),
+            12 + u64::from(hlen) + 12 * 48 * k + (4 + 4 * k) + 32,
+            "{groups} groups"
+        );
+    }
+}
+
+#[test]
+fn a_format_2_state_is_read_as_four_groups() {
+    // The layout before the group count was a setting: format 2, no error_groups setting,
+    // four groups. It reads as the film it was, and is written back as format 3.
+    let dir = tempfile::tempdir().unwrap();
+    let (path, film) = written_in(dir.path(), ErrorGroups::Four, "four");
+    let old = with_header(&std::fs::read(&path).unwrap(), |v| {
+        v["format_version"] = 2.into();
+        v["settings"]
+            .as_object_mut()
+            .unwrap()
+            .remove(ERROR_GROUPS_KEY);
+    });
+    let v2 = dir.path().join("v2.plstate");
+    std::fs::write(&v2, &old).unwrap();
+    let r = StateReader::open(&v2).unwrap();
+    assert_eq!(r.header().format_version, LEGACY_STATE_FORMAT_VERSION);
+    assert_eq!(r.header().error_groups(), Ok(ErrorGroups::Four));
     let back = r.into_film().unwrap();
+    assert_eq!(back.error_groups(), ErrorGroups::Four);
     assert_eq!(back.sums(), film.sums());
-    assert_eq!(back.dropped(), 3);
-    assert_eq!(back.mean(), film.mean());
+    assert_eq!(back.dropped, film.dropped);
+    let again = dir.path().join("again.plstate");
+    let header = StateReader::open(&v2).unwrap().header().clone();
+    write_state(&back, &header, &again).unwrap();
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(&path).unwrap(),
+        "format 2 read and written again is the format 3 file"
+    );
+}
+
+#[test]
+fn unknown_or_missing_group_counts_are_refused_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, _) = written_in(dir.path(), ErrorGroups::Four, "four");
+    let bytes = std::fs::read(&path).unwrap();
+    let put = |name: &str, b: &[u8]| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, b).unwrap();
+        p
+    };
+    for (name, count, want) in [
+        (
+            "three.plstate",
+            "3",
+            "three.plstate: damaged header: error group count '3' is not one pathlight renders (1 or 4)",
+        ),
+        (
+            "zero.plstate",
+            "0",
+            "error group count '0' is not one pathlight renders",
+        ),
+        (
+            "word.plstate",
+            "four",
+            "error group count 'four' is not one pathlight renders",
+        ),
+        // A count that exists but does not fit the data: the size says so.
+        ("one.plstate", "1", "one.plstate: "),
+    ] {
+        let b = with_header(&bytes, |v| v["settings"][ERROR_GROUPS_KEY] = count.into());
+        let e = err_of(&put(name, &b));
+        assert!(e.contains(want), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+    let e = err_of(&put(
+        "one.plstate",
+        &with_header(&bytes, |v| v["settings"][ERROR_GROUPS_KEY] = "1".into()),
+    ));
+    assert!(e.contains("bytes, but its header describes"), "{e}");
+    let none = with_header(&bytes, |v| {
+        v["settings"]
+            .as_object_mut()
+            .unwrap()
+            .remove(ERROR_GROUPS_KEY);
+    });
+    let e = err_of(&put("none.plstate", &none));
+    assert!(
+        e.contains("none.plstate: damaged header: no error_groups setting"),
+        "{e}"
+    );
+    let v2 = with_header(&bytes, |v| v["format_version"] = 2.into());
+    let e = err_of(&put("v2.plstate", &v2));
+    assert!(
+        e.contains("v2.plstate: damaged header: a format 2 state has no error_groups setting"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -75,7 +201,10 @@ fn damaged_files_are_refused_with_the_reason() {
     v.extend((json.len() as u32).to_le_bytes());
     v.extend(json.as_bytes());
     v.extend(&bytes[12 + hlen..]);
-    assert!(err_of(&put("version", &v)).contains("version 99"));
+    assert!(
+        err_of(&put("version", &v))
+            .contains("version 99, but this pathlight reads versions 2 and 3")
+    );
     assert!(err_of(dir.path()).contains("not a regular file"));
 }
 
@@ -102,16 +231,41 @@ fn sums_beyond_what_the_passes_allow_are_refused() {
     // Checksums are right (write_state computes them), the numbers are not: a sum larger
     // than its passes' terms can reach would overflow the film's sums later.
     let dir = tempfile::tempdir().unwrap();
+    for groups in ErrorGroups::ALL {
+        let (_, film) = written_in(dir.path(), groups, "f");
+        let k = groups.count();
+        // Pixel 1's last group: no pass (four groups) or 3 (one); 2^125 is beyond both.
+        let mut big = film.clone();
+        big.sums[k + k - 1][0] = 1i128 << 125;
+        let path = dir.path().join("big.plstate");
+        write_state(&big, &test_header(4, 3, 8), &path).unwrap();
+        assert!(
+            err_of(&path).contains("larger than its passes allow"),
+            "{groups} groups: {}",
+            err_of(&path)
+        );
+        // A sum just within its group's passes is taken.
+        let mut fine = film.clone();
+        fine.sums[k][0] = 1i128 << 95;
+        write_state(&fine, &test_header(4, 3, 8), &path).unwrap();
+        assert!(
+            StateReader::open(&path).unwrap().into_film().is_ok(),
+            "{groups} groups"
+        );
+        // More dropped samples in a group than the file's passes in that group (3 in
+        // one group; group 3 of four holds none).
+        let mut drops = film.clone();
+        drops
+            .dropped
+            .insert(7, if k == 1 { [4, 0, 0, 0] } else { [0, 0, 0, 1] });
+        write_state(&drops, &test_header(4, 3, 8), &path).unwrap();
+        assert!(
+            err_of(&path).contains("more dropped samples than passes"),
+            "{groups} groups: {}",
+            err_of(&path)
+        );
+    }
     let (_, film) = written(dir.path());
-    let mut big = film.clone();
-    big.pixels[0].groups[1][0] = 1i128 << 125;
-    let path = dir.path().join("big.plstate");
-    write_state(&big, &test_header(4, 3, 8), &path).unwrap();
-    assert!(
-        err_of(&path).contains("larger than its passes allow"),
-        "{}",
-        err_of(&path)
-    );
     // A surface sum likewise, and more hits than samples.
     let mut surf = Film::with_surface_layers(4, 3, true);
     surf.passes.insert(0..1).unwrap();
@@ -120,16 +274,6 @@ fn sums_beyond_what_the_passes_allow_are_refused() {
     write_state(&surf, &test_header(4, 3, 8), &path).unwrap();
     assert!(
         err_of(&path).contains("larger than its samples allow"),
-        "{}",
-        err_of(&path)
-    );
-    // More dropped samples in a group than the file's passes in that group.
-    let mut drops = film.clone();
-    drops.dropped.insert(7, [0, 0, 0, 1]);
-    let path = dir.path().join("drops.plstate");
-    write_state(&drops, &test_header(4, 3, 8), &path).unwrap();
-    assert!(
-        err_of(&path).contains("more dropped samples than passes"),
         "{}",
         err_of(&path)
     );

@@ -8,9 +8,70 @@ pub const FRACTION_BITS: i32 = 40;
 pub const QUANTUM: f64 = 1.0 / (1u64 << FRACTION_BITS) as f64;
 /// Sample channels of this magnitude or more (2^55 ≈ 3.6e16) are dropped and counted.
 pub const MAX_SAMPLE: f32 = (1u64 << 55) as f32;
-/// Passes are split into this many interleaved groups (pass `p` in group `p mod 4`) whose
-/// independent means give the error estimate.
-pub const ERROR_GROUPS: usize = 4;
+/// The most error groups a film keeps (the size of the per-group arrays that are not
+/// allocated per pixel).
+pub const MAX_ERROR_GROUPS: usize = 4;
+
+/// How many interleaved **error groups** a film deals its passes to (pass `p` to group
+/// `p mod K`), each with sums of its own and, with the Sobol sampler, a scramble of its
+/// own. Their independent means are what the per-pixel error estimate is made of.
+///
+/// Two counts are rendered: one group, the default, where the Sobol sampler runs one
+/// point set through all passes (the best stratification, no error estimate), and four,
+/// which give each pixel's estimate 3 degrees of freedom for a quarter-size point set per
+/// group. Two groups would leave 1 degree of freedom (a per-pixel estimate with a relative
+/// spread of 141 %); eight cost twice the variance of four for 7. Powers of two keep every
+/// aligned block of `2^k ≥ K` passes an equal number of whole nets per group.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ErrorGroups {
+    /// One group: no error estimate (the default).
+    #[default]
+    One,
+    /// Four groups: the error estimate, with 3 degrees of freedom per pixel.
+    Four,
+}
+
+impl ErrorGroups {
+    /// Every count a film can have.
+    pub const ALL: [ErrorGroups; 2] = [ErrorGroups::One, ErrorGroups::Four];
+
+    /// The number of groups.
+    pub const fn count(self) -> usize {
+        match self {
+            ErrorGroups::One => 1,
+            ErrorGroups::Four => 4,
+        }
+    }
+
+    /// The groups of `n`, if `n` is a count a film can have.
+    pub fn from_count(n: u64) -> Option<ErrorGroups> {
+        ErrorGroups::ALL.into_iter().find(|g| g.count() as u64 == n)
+    }
+
+    /// True when the groups give an error estimate (two or more of them).
+    pub const fn estimate_error(self) -> bool {
+        self.count() >= 2
+    }
+}
+
+impl std::fmt::Display for ErrorGroups {
+    /// The count, `1` or `4`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.count())
+    }
+}
+
+impl std::str::FromStr for ErrorGroups {
+    type Err = String;
+    /// `1` or `4`.
+    fn from_str(s: &str) -> Result<ErrorGroups, String> {
+        s.trim()
+            .parse::<u64>()
+            .ok()
+            .and_then(ErrorGroups::from_count)
+            .ok_or_else(|| format!("error group count '{s}' is not one pathlight renders (1 or 4)"))
+    }
+}
 
 /// `round(v · 2^40)` (ties to even) of a finite `|v| < 2^55`, from the bits of `v`: the
 /// same integer as `(f64::from(v) * 2^40).round_ties_even() as i128`, without the slow
@@ -68,53 +129,41 @@ fn get3(b: &[u8]) -> [i128; 3] {
     [word(0), word(1), word(2)]
 }
 
-/// The exact sums of one pixel's image: R, G, B per error group, 192 bytes.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct PixelSums {
-    /// Σ of each channel over the passes of each group, in units of [`QUANTUM`].
-    pub groups: [[i128; 3]; ERROR_GROUPS],
+/// Bytes of one group's R, G, B sums in a state file (three `i128`).
+pub const GROUP_BYTES: usize = 48;
+
+/// Σ of each channel over a pixel's groups (`sums` holds one entry per group), in units of
+/// [`QUANTUM`].
+#[inline]
+pub fn rgb_of(sums: &[[i128; 3]]) -> [i128; 3] {
+    // Each group sum is below 2^127 (2^32 passes of terms below 2^95) and so is their
+    // total: no overflow.
+    let mut s = [0i128; 3];
+    for g in sums {
+        add3(&mut s, g);
+    }
+    s
 }
 
-impl PixelSums {
-    /// Bytes in a state file.
-    pub const BYTES: usize = 48 * ERROR_GROUPS;
-
-    /// Σ of each channel over all passes, in units of [`QUANTUM`].
-    pub fn rgb(&self) -> [i128; 3] {
-        // Each group sum is below 2^125 (2^30 passes of terms below 2^95): no overflow.
-        let mut s = [0i128; 3];
-        for g in &self.groups {
-            for c in 0..3 {
-                s[c] += g[c];
-            }
-        }
-        s
+/// Adds `other` to `sums` group by group; `None` (with `sums` part-way) on overflow.
+pub(super) fn checked_add_groups(sums: &mut [[i128; 3]], other: &[[i128; 3]]) -> Option<()> {
+    for (s, o) in sums.iter_mut().zip(other) {
+        *s = checked_add3(s, o)?;
     }
+    Some(())
+}
 
-    /// `self + other`, or `None` on overflow.
-    pub fn checked_add(&self, other: &PixelSums) -> Option<PixelSums> {
-        let mut out = PixelSums::default();
-        for g in 0..ERROR_GROUPS {
-            out.groups[g] = checked_add3(&self.groups[g], &other.groups[g])?;
-        }
-        Some(out)
+/// The bytes of a pixel's group sums in a state file (little-endian: r, g, b of group 0,
+/// then group 1, …).
+pub(super) fn write_groups_le(sums: &[[i128; 3]], out: &mut Vec<u8>) {
+    for g in sums {
+        put3(out, g);
     }
+}
 
-    /// The bytes of the state file (little-endian: r, g, b of group 0, then group 1, …).
-    pub fn write_le(&self, out: &mut Vec<u8>) {
-        for g in &self.groups {
-            put3(out, g);
-        }
-    }
-
-    /// Inverse of [`PixelSums::write_le`]; `b` holds [`PixelSums::BYTES`] bytes.
-    pub fn read_le(b: &[u8]) -> PixelSums {
-        let mut s = PixelSums::default();
-        for (g, chunk) in s.groups.iter_mut().zip(b.chunks_exact(48)) {
-            *g = get3(chunk);
-        }
-        s
-    }
+/// One group's sums from the [`GROUP_BYTES`] bytes [`write_groups_le`] wrote.
+pub(super) fn read_group_le(b: &[u8]) -> [i128; 3] {
+    get3(b)
 }
 
 /// What a camera ray saw first: the guide values of the surface layers.

@@ -9,7 +9,8 @@
 //! * [`IndependentSampler`] (`independent`) — a PCG32 stream per (seed, pixel, pass):
 //!   every number independent of every other, passes independent of each other;
 //! * [`SobolSampler`] (`sobol`, the default) — Owen-scrambled Sobol points, padded in
-//!   dimension pairs, with the pass as the point's index: the passes of a pixel are
+//!   dimension pairs, with the pass as the point's index (in a film of four error groups,
+//!   each group's passes index a point set of their own): the passes of a pixel are
 //!   stratified against each other, so the error falls faster than with independent
 //!   numbers. Any prefix of the passes is a good point set (powers of two the best), so
 //!   progressive rendering, `--time`, and resuming to more passes all keep working.

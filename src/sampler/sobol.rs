@@ -3,8 +3,9 @@
 //!
 //! Every dimension slot of a pixel sample (one [`Sampler::next_1d`] or
 //! [`Sampler::next_2d`] call) takes a point of its own randomised copy of the first two
-//! Sobol dimensions — point `pass div 4` of the copy of error group `pass mod 4` (see
-//! [`SobolSampler::new`]):
+//! Sobol dimensions — with one error group (the default) point `pass` of the pixel's copy,
+//! with `K` groups point `pass div K` of the copy of group `pass mod K` (see
+//! [`SobolSampler`]):
 //!
 //! 1. the index is shuffled by a nested uniform scramble of its bits (each bit flipped
 //!    by a hash of the bits above it), so any aligned block of 2^k passes maps to an
@@ -24,11 +25,18 @@
 //! and four table look-ups — no loops, no allocation.
 
 use super::{Sampler, key, unit_f32};
-use crate::film::ERROR_GROUPS;
 use crate::math::Vec2;
 
-/// The Sobol sampler of one pixel sample.
-pub struct SobolSampler {
+/// The Sobol sampler of one pixel sample, for a film whose passes are dealt to `GROUPS`
+/// error groups ([`crate::film::ErrorGroups`]: 1, the default, or 4).
+///
+/// Pass `p` belongs to group `p mod GROUPS`, and each group is its own randomised point
+/// set: its scrambles are keyed by (seed, pixel, group) and its `k`-th pass takes point
+/// `k` (`p div GROUPS`; points past 2^32 wrap around). With four groups their means are
+/// independent, which the film's error estimate needs, and each keeps the stratification
+/// of its points; with one, all passes run through one point set, which stratifies them
+/// best.
+pub struct SobolSampler<const GROUPS: u64 = 1> {
     /// Hash of (seed, pixel).
     key: u64,
     /// The point's index (the pass), bit-reversed.
@@ -38,18 +46,22 @@ pub struct SobolSampler {
 }
 
 impl SobolSampler {
-    /// The sample for `pixel` (row-major index) in `pass`, under a user `seed`.
-    ///
-    /// Passes are dealt to the film's [`ERROR_GROUPS`] interleaved groups (pass `p` to
-    /// group `p mod 4`), and each group is its own randomised point set: its scrambles are
-    /// keyed by (seed, pixel, group) and its `k`-th pass takes point `k` (`p div 4`; points
-    /// past 2^32 wrap around). The groups' means are then independent, which the film's
-    /// error estimate needs, and each keeps the stratification of its points.
+    /// The sample for `pixel` (row-major index) in `pass`, under a user `seed`, in a film
+    /// of one error group (for `K` groups: `SobolSampler::<K>::start`).
     pub fn new(seed: u64, pixel: u64, pass: u64) -> Self {
-        let groups = ERROR_GROUPS as u64;
+        Self::start(seed, pixel, pass)
+    }
+}
+
+impl<const GROUPS: u64> SobolSampler<GROUPS> {
+    /// The sample for `pixel` in `pass` under `seed`: group `pass mod GROUPS`'s scrambles,
+    /// keyed by (seed, pixel · GROUPS + group), and its point `pass div GROUPS`.
+    #[inline]
+    fn keyed(seed: u64, pixel: u64, pass: u64) -> Self {
+        const { assert!(GROUPS == 1 || GROUPS == 4, "a film has 1 or 4 error groups") };
         SobolSampler {
-            key: key(seed, pixel.wrapping_mul(groups) + pass % groups),
-            rindex: ((pass / groups) as u32).reverse_bits(),
+            key: key(seed, pixel.wrapping_mul(GROUPS) + pass % GROUPS),
+            rindex: ((pass / GROUPS) as u32).reverse_bits(),
             slot: 0,
         }
     }
@@ -68,9 +80,9 @@ impl SobolSampler {
     }
 }
 
-impl Sampler for SobolSampler {
+impl<const GROUPS: u64> Sampler for SobolSampler<GROUPS> {
     fn start(seed: u64, pixel: u64, pass: u64) -> Self {
-        Self::new(seed, pixel, pass)
+        Self::keyed(seed, pixel, pass)
     }
 
     #[inline]

@@ -3,6 +3,9 @@ use crate::chi2;
 use crate::sampler::IndependentSampler;
 use crate::sampler::mix64;
 
+/// The sampler of a film of four error groups.
+type Grouped = SobolSampler<4>;
+
 /// Sobol dimension 1 by the definition: XOR of the direction numbers of the set bits.
 fn sobol_dim1_by_bits(i: u32) -> u32 {
     let v = dim1_directions();
@@ -35,33 +38,67 @@ fn dimension_1_tables_match_the_definition() {
 
 #[test]
 fn draws_are_deterministic_and_keyed_by_seed_pixel_and_pass() {
-    let draw = |s: &mut SobolSampler| {
+    fn draw(s: &mut impl Sampler) -> Vec<f32> {
         (0..6)
             .flat_map(|_| {
                 let p = s.next_2d();
                 [p.x, p.y, s.next_1d()]
             })
-            .collect::<Vec<_>>()
-    };
+            .collect()
+    }
     let a = draw(&mut SobolSampler::new(1, 2, 3));
     assert_eq!(a, draw(&mut SobolSampler::new(1, 2, 3)));
     assert_ne!(a, draw(&mut SobolSampler::new(1, 2, 4)));
     assert_ne!(a, draw(&mut SobolSampler::new(1, 3, 3)));
     assert_ne!(a, draw(&mut SobolSampler::new(2, 2, 3)));
     assert!(a.iter().all(|x| (0.0..1.0).contains(x)));
+    // Four groups key the same pass otherwise.
+    let g = draw(&mut Grouped::start(1, 2, 3));
+    assert_eq!(g, draw(&mut Grouped::start(1, 2, 3)));
+    assert_ne!(a, g);
+    assert!(g.iter().all(|x| (0.0..1.0).contains(x)));
 }
 
-/// The points of `slot` (after `skip` slots) for passes `range` of one pixel.
-fn slot_points(seed: u64, pixel: u64, skip: u32, range: std::ops::Range<u64>) -> Vec<Vec2> {
+#[test]
+fn four_groups_keep_the_key_of_format_2_states() {
+    // A resumed format-2 state (always four groups) goes on with the points it started
+    // with: group `pass mod 4` keyed by pixel · 4 + group, point `pass div 4`. (The first
+    // draw of pixel 977, pass 4099, seed 3, written down by the build before the group
+    // count was a setting.)
+    let mut s = Grouped::start(3, 977, 4099);
+    let p = s.next_2d();
+    assert_eq!(
+        (p.x.to_bits(), p.y.to_bits(), s.next_1d().to_bits()),
+        FORMAT_2_DRAWS
+    );
+}
+
+/// The first `next_2d` and `next_1d` of `SobolSampler::new(3, 977, 4099)` before the
+/// group count was a setting, as f32 bits.
+const FORMAT_2_DRAWS: (u32, u32, u32) = (0x3e4a_1940, 0x3f51_b54b, 0x3f66_381e);
+
+/// The points of `slot` (after `skip` slots) for passes `range` of one pixel, in a film of
+/// `G` error groups.
+fn slot_points_in<const G: u64>(
+    seed: u64,
+    pixel: u64,
+    skip: u32,
+    range: std::ops::Range<u64>,
+) -> Vec<Vec2> {
     range
         .map(|pass| {
-            let mut s = SobolSampler::new(seed, pixel, pass);
+            let mut s = SobolSampler::<G>::start(seed, pixel, pass);
             for _ in 0..skip {
                 s.next_2d();
             }
             s.next_2d()
         })
         .collect()
+}
+
+/// [`slot_points_in`] of one error group, the default.
+fn slot_points(seed: u64, pixel: u64, skip: u32, range: std::ops::Range<u64>) -> Vec<Vec2> {
+    slot_points_in::<1>(seed, pixel, skip, range)
 }
 
 /// True when every elementary interval of area 2^-k (2^a × 2^(k−a) cells, all a) holds
@@ -78,32 +115,56 @@ fn is_0k2_net(points: &[Vec2], k: u32) -> bool {
     })
 }
 
-/// Pass number `k` of error group `group` (passes are dealt to the groups in turn).
-fn group_pass(group: u64, k: u64) -> u64 {
-    k * ERROR_GROUPS as u64 + group
+/// Pass number `k` of error group `group` of `groups` (passes are dealt to the groups in
+/// turn).
+fn group_pass(groups: u64, group: u64, k: u64) -> u64 {
+    k * groups + group
+}
+
+/// True when, in a film of `G` groups, the `2^k` passes `start..start + 2^k` of `group`
+/// are a (0, k, 2)-net in slot `skip` of `pixel`.
+fn group_block_is_a_net<const G: u64>(
+    pixel: u64,
+    skip: u32,
+    group: u64,
+    k: u32,
+    start: u64,
+) -> bool {
+    let pts: Vec<Vec2> = (start..start + (1 << k))
+        .flat_map(|q| {
+            let pass = group_pass(G, group, q);
+            slot_points_in::<G>(3, pixel, skip, pass..pass + 1)
+        })
+        .collect();
+    is_0k2_net(&pts, k)
 }
 
 #[test]
 fn every_aligned_block_of_a_groups_passes_is_a_0k2_net() {
     // The index shuffle maps aligned blocks onto aligned blocks and the Owen scramble keeps
     // the net: in each error group, its first 2^k passes, and its next 2^k, are
-    // (0, k, 2)-nets in every slot.
+    // (0, k, 2)-nets in every slot. With one group, those are the pixel's passes.
     for pixel in [0, 1, 977] {
         for skip in [0, 1, 7] {
-            for group in [0, 3] {
-                for k in 1..=10 {
-                    let n = 1u64 << k;
-                    for start in [0, n, 5 * n] {
-                        let pts: Vec<Vec2> = (start..start + n)
-                            .flat_map(|q| {
-                                let pass = group_pass(group, q);
-                                slot_points(3, pixel, skip, pass..pass + 1)
-                            })
-                            .collect();
-                        assert!(
-                            is_0k2_net(&pts, k),
-                            "pixel {pixel} slot {skip} group {group}: its passes {start}..{} are not a (0,{k},2)-net",
+            for k in 1..=10 {
+                let n = 1u64 << k;
+                for start in [0, n, 5 * n] {
+                    let what = |g: u64, group: u64| {
+                        format!(
+                            "{g} groups, pixel {pixel} slot {skip} group {group}: its passes {start}..{} are not a (0,{k},2)-net",
                             start + n
+                        )
+                    };
+                    assert!(
+                        group_block_is_a_net::<1>(pixel, skip, 0, k, start),
+                        "{}",
+                        what(1, 0)
+                    );
+                    for group in [0, 3] {
+                        assert!(
+                            group_block_is_a_net::<4>(pixel, skip, group, k, start),
+                            "{}",
+                            what(4, group)
                         );
                     }
                 }
@@ -113,10 +174,20 @@ fn every_aligned_block_of_a_groups_passes_is_a_0k2_net() {
 }
 
 #[test]
+fn four_groups_in_one_pixel_are_not_one_net() {
+    // What the groups cost: the first 16 passes of a pixel of four groups are four nets
+    // of 4 points with unrelated scrambles, not one net of 16 (one group's are).
+    let in_order = |pts: Vec<Vec2>| is_0k2_net(&pts, 4);
+    assert!(in_order(slot_points_in::<1>(3, 5, 0, 0..16)));
+    assert!(!in_order(slot_points_in::<4>(3, 5, 0, 0..16)));
+}
+
+#[test]
 fn the_error_groups_are_scrambled_independently() {
     // The same point index in two groups: different scrambles, so different points.
-    let a = slot_points(3, 5, 0, group_pass(0, 7)..group_pass(0, 7) + 1);
-    let b = slot_points(3, 5, 0, group_pass(1, 7)..group_pass(1, 7) + 1);
+    let pass = |group| group_pass(4, group, 7);
+    let a = slot_points_in::<4>(3, 5, 0, pass(0)..pass(0) + 1);
+    let b = slot_points_in::<4>(3, 5, 0, pass(1)..pass(1) + 1);
     assert_ne!(a, b);
 }
 
@@ -235,7 +306,7 @@ fn one_dimensional_draws_are_stratified() {
         for k in [4, 8] {
             let mut seen = vec![false; 1 << k];
             for q in 0..1u64 << k {
-                let mut s = SobolSampler::new(2, 11, group_pass(2, q));
+                let mut s = Grouped::start(2, 11, group_pass(4, 2, q));
                 (0..skip).for_each(|_| {
                     s.next_1d();
                 });
@@ -250,23 +321,29 @@ fn one_dimensional_draws_are_stratified() {
     }
 }
 
-#[test]
-fn fast_draws_equal_the_definition() {
-    // owen(sobol_d(shuffle(pass))), with every reversal written out.
+/// `owen(sobol_d(shuffle(pass div G)))` for `G` groups, with every reversal written out,
+/// against the fast draws.
+fn fast_draws_equal_the_definition_in<const G: u64>() {
     for pass in [0u64, 1, 2, 3, 77, 1023, 65_537, 4_000_000_000] {
-        let mut s = SobolSampler::new(5, 123, pass);
-        let mut t = SobolSampler::new(5, 123, pass);
+        let mut s = SobolSampler::<G>::start(5, 123, pass);
+        let mut t = SobolSampler::<G>::start(5, 123, pass);
         for _ in 0..4 {
             let (s_index, s_x, s_y) = t.next_seeds();
-            let i = shuffle((pass / ERROR_GROUPS as u64) as u32, s_index);
+            let i = shuffle((pass / G) as u32, s_index);
             let want = Vec2::new(
                 unit_f32(owen(i.reverse_bits(), s_x)),
                 unit_f32(owen(sobol_dim1(i), s_y)),
             );
-            assert_eq!(s.next_2d(), want, "pass {pass}");
+            assert_eq!(s.next_2d(), want, "{G} groups, pass {pass}");
             let (s_index, s_x, _) = t.next_seeds();
-            let i = shuffle((pass / ERROR_GROUPS as u64) as u32, s_index);
+            let i = shuffle((pass / G) as u32, s_index);
             assert_eq!(s.next_1d(), unit_f32(owen(i.reverse_bits(), s_x)));
         }
     }
+}
+
+#[test]
+fn fast_draws_equal_the_definition() {
+    fast_draws_equal_the_definition_in::<1>();
+    fast_draws_equal_the_definition_in::<4>();
 }
