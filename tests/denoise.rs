@@ -286,8 +286,9 @@ fn number_after(text: &str, label: &str) -> f64 {
 
 #[test]
 fn denoising_16_passes_of_the_bundled_scene_halves_the_error() {
-    // 100×75, 16 passes, against the committed 4096-pass reference: measured RMSE 0.0391 →
-    // 0.0183 (2.14×; seeds 0–2 give 2.14–2.16). Bypassing the denoiser gives 1×.
+    // 100×75, 16 passes (one error group), against the committed 4096-pass reference:
+    // measured RMSE 0.0351 → 0.0169 (2.08×; seeds 0–2 give 2.00–2.08). Bypassing the
+    // denoiser gives 1×.
     let d = tempfile::tempdir().unwrap();
     let reference = concat!(
         env!("CARGO_MANIFEST_DIR"),
