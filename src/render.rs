@@ -37,7 +37,7 @@ pub struct RenderSettings {
     pub max_depth: Option<u32>,
     /// The normal distribution of glossy materials.
     pub microfacet: Microfacet,
-    /// The path loop (the same image either way).
+    /// The path loop (the same image but for rare pixels, see [`PathLoop`]).
     pub path_loop: PathLoop,
     /// The first pass to render (a shard or a resumed render starts later than 0).
     pub first_pass: u32,
@@ -89,6 +89,7 @@ impl RenderSettings {
             m.insert("max_depth".into(), d.to_string());
         }
         m.insert("microfacet".into(), self.microfacet.to_string());
+        m.insert("loop".into(), self.path_loop.to_string());
         m.insert("layers".into(), self.layers.to_string());
         m.insert(ERROR_GROUPS_KEY.into(), self.error_groups.to_string());
         m

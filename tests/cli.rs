@@ -185,19 +185,64 @@ fn microfacet_is_chosen_and_reported() {
 }
 
 #[test]
-fn both_path_loops_write_the_same_image() {
+fn both_path_loops_write_the_same_pixels_and_a_resume_keeps_its_loop() {
+    // On obvhs both loops ask the same single-ray queries, so the pixels are the same
+    // bits (Embree's packet kernels may round a rare ray differently: tests/wavefront.rs).
     let d = tmpdir();
     let small = ["--spp", "3", "--width", "23", "--height", "17", "-q"];
     for (path_loop, out) in [("scalar", "s.exr"), ("wavefront", "w.exr")] {
-        let mut args = vec!["render", "--loop", path_loop, "-o", out];
+        let mut args = vec![
+            "render",
+            "--backend",
+            "obvhs",
+            "--loop",
+            path_loop,
+            "-o",
+            out,
+        ];
         args.extend(small);
         let o = run(&args, d.path());
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    let read = |f: &str| std::fs::read(d.path().join(f)).unwrap();
-    assert!(read("s.exr") == read("w.exr"), "the loops' images differ");
+    let read = |f: &str| pathlight::film::read_image(&d.path().join(f)).unwrap();
+    let (s, w) = (read("s.exr"), read("w.exr"));
+    assert_eq!((s.width, s.height), (w.width, w.height));
+    for y in 0..s.height {
+        for x in 0..s.width {
+            assert_eq!(s.get(x, y), w.get(x, y), "pixel ({x}, {y})");
+        }
+    }
     let out = run(&["render", "--loop", "megakernel"], d.path());
     assert_one_line_error(&out, "unknown path loop 'megakernel'");
+    // The loop is a recorded setting: a resume keeps it and refuses another.
+    let mut args = vec![
+        "render",
+        "--loop",
+        "scalar",
+        "--state",
+        "a.plstate",
+        "-o",
+        "a.exr",
+    ];
+    args.extend(small);
+    assert!(run(&args, d.path()).status.success());
+    let out = run(
+        &[
+            "render",
+            "--resume",
+            "a.plstate",
+            "--spp",
+            "5",
+            "--loop",
+            "wavefront",
+            "-q",
+        ],
+        d.path(),
+    );
+    assert_one_line_error(
+        &out,
+        "--loop wavefront differs from the resumed state's scalar",
+    );
 }
 
 #[test]

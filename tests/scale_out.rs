@@ -34,10 +34,12 @@ fn any_split_thread_count_and_merge_order_gives_the_same_bytes() {
             render(&["--threads", t, "-o", "t.exr"]);
             assert!(bytes(dir.join("t.exr")) == one, "{groups:?}: {t} threads");
         }
-        // Both path loops draw the groups' samples alike.
-        render(&["--loop", "scalar", "-o", "t.exr"]);
+        // The scalar loop's image is its own (the loop is a recorded setting), and as
+        // independent of the thread count.
+        render(&["--loop", "scalar", "--threads", "1", "-o", "s1.exr"]);
+        render(&["--loop", "scalar", "--threads", "3", "-o", "s3.exr"]);
         assert!(
-            bytes(dir.join("t.exr")) == one,
+            bytes(dir.join("s1.exr")) == bytes(dir.join("s3.exr")),
             "{groups:?}: the scalar loop"
         );
         for split in [&[0, 64][..], &[0, 1, 64], &[0, 13, 30, 64]] {

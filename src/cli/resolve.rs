@@ -14,7 +14,7 @@ use super::render::RenderArgs;
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
 use crate::film::{ErrorGroups, Film, Layer, LayerSet, StateHeader, StateReader};
-use crate::integrator::{Roulette, Strategy, THROUGHPUT_RR_START};
+use crate::integrator::{PathLoop, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
 
@@ -94,6 +94,7 @@ pub(super) struct Chosen {
     pub rr_depth: u32,
     pub max_depth: Option<u32>,
     pub microfacet: Microfacet,
+    pub path_loop: PathLoop,
     pub backend: BackendKind,
     pub isa: Option<Isa>,
     pub seed: u64,
@@ -177,6 +178,9 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         setting("microfacet"),
         Microfacet::default,
     )?;
+    // A state without the setting was rendered by the scalar loop, the only one then.
+    let saved_loop = setting("loop").or(saved.map(|_| "scalar"));
+    let path_loop = pick("--loop", args.path_loop, saved_loop, PathLoop::default)?;
     let rr_depth = pick("--rr-depth", args.rr_depth, setting("rr_depth"), || {
         THROUGHPUT_RR_START
     })?;
@@ -230,6 +234,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         rr_depth,
         max_depth,
         microfacet,
+        path_loop,
         backend: backend_kind,
         isa,
         seed,

@@ -118,8 +118,10 @@ impl FromStr for Roulette {
     }
 }
 
-/// Which path loop renders a pass (`--loop`). Both give the same image bit for bit; they
-/// differ in speed only.
+/// Which path loop renders a pass (`--loop`). Both draw the same numbers and give the
+/// same image bit for bit where the backend answers batches as single rays (obvhs,
+/// brute); on Embree the wavefront's 8-wide packets may round a rare ray at a triangle
+/// edge differently, so the loop is an image setting recorded in render states.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum PathLoop {
     /// [`Wavefront`]: the paths of a row advance stage by stage, queries in batches.

@@ -12,10 +12,13 @@
 //!
 //! Every stage calls the scalar loop's own functions ([`PathTracer::connect_light`],
 //! [`PathTracer::scatter`], [`PathTracer::light_hit_weight`]), and each path draws its
-//! numbers from its own sampler in the scalar loop's order, so the two loops give the
-//! same image bit for bit (`tests/wavefront.rs` checks it for every strategy, sampler,
-//! roulette and layer). A batch is a function of (row, pass) alone, never of the thread
-//! or of the passes before it, so shards, merges and resumes keep their bits.
+//! numbers from its own sampler in the scalar loop's order, so where the backend answers
+//! a batch as it answers single rays (obvhs, brute) the two loops give the same image bit
+//! for bit; Embree's packet kernels may round a rare ray at a triangle edge differently
+//! (`tests/wavefront.rs` checks both, for every strategy, sampler, roulette and layer).
+//! A batch is a function of (row, pass) alone, never of the thread or of the passes
+//! before it, so shards, merges and resumes keep their bits; the loop is recorded in the
+//! state with the other image settings.
 //!
 //! [`Accel::intersect_batch`]: crate::accel::Accel::intersect_batch
 //! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
