@@ -23,6 +23,7 @@ pub mod film;
 #[doc(hidden)]
 pub mod fuzzing;
 pub mod integrator;
+pub mod lanes;
 pub mod light;
 pub mod material;
 pub mod math;

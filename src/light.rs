@@ -3,7 +3,8 @@
 //! that multiple importance sampling uses.
 #![forbid(unsafe_code)]
 
-use crate::math::{Frame, Vec2, Vec3};
+use crate::lanes::{Basis, Real, V3};
+use crate::math::{Vec2, Vec3};
 use crate::scene::SphereLight;
 use std::f32::consts::PI;
 
@@ -56,34 +57,14 @@ impl Light for SphereLight {
     }
 
     fn sample_solid_angle(&self, p: Vec3, u: Vec2) -> Option<ConeSample> {
-        let to_c = self.center - p;
-        let dc2 = to_c.length_squared();
-        let r2 = self.radius * self.radius;
-        if dc2 <= r2 {
-            return None;
-        }
-        let dc = dc2.sqrt();
-        let wc = to_c / dc;
-        // 1 − cosθ uniform in [0, 1 − cosθmax].
-        let one_minus_cos_max = one_minus_cos_max(r2, dc2);
-        let one_minus_cos = u.x * one_minus_cos_max;
-        let cos_t = 1.0 - one_minus_cos;
-        let sin2_t = (one_minus_cos * (2.0 - one_minus_cos)).max(0.0);
-        let sin_t = sin2_t.sqrt();
-        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
-        let wi = Frame::from_z(wc).to_world(Vec3::new(sin_t * cos_p, sin_t * sin_p, cos_t));
-        // Distance to the near intersection along wi (pbrt's formulation, clamped at the
-        // silhouette where the discriminant rounds below zero).
-        let ds = dc * cos_t - (r2 - dc2 * sin2_t).max(0.0).sqrt();
-        let q = p + ds * wi;
-        let n = (q - self.center).normalize();
-        Some(ConeSample {
-            wi,
+        let c = sample_cone(V3::from(self.center), self.radius, V3::from(p), (u.x, u.y));
+        c.valid.then(|| ConeSample {
+            wi: c.wi.into(),
             light: LightSample {
-                p: self.center + self.radius * n,
-                n,
+                p: c.point.into(),
+                n: c.normal.into(),
             },
-            pdf: cone_pdf(one_minus_cos_max),
+            pdf: c.pdf,
         })
     }
 
@@ -97,19 +78,66 @@ impl Light for SphereLight {
     }
 }
 
+/// A direction towards a sphere light, in lanes ([`sample_cone`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ConeLanes<R: Real> {
+    /// False where the shading point is inside the sphere (the rest is then meaningless).
+    pub valid: R::Mask,
+    /// The unit direction from the shading point.
+    pub wi: V3<R>,
+    /// The point it reaches on the sphere.
+    pub point: V3<R>,
+    /// The sphere's outward unit normal there.
+    pub normal: V3<R>,
+    /// The density of the direction per unit solid angle.
+    pub pdf: R,
+}
+
+/// [`Light::sample_solid_angle`] of the sphere (`center`, `radius`) from `p`, in lanes: a
+/// direction uniform in the cone the sphere subtends, from the numbers `u`.
+#[inline(always)]
+pub fn sample_cone<R: Real>(center: V3<R>, radius: R, p: V3<R>, u: (R, R)) -> ConeLanes<R> {
+    let one = R::splat(1.0);
+    let to_c = center - p;
+    let dc2 = to_c.length_squared();
+    let r2 = radius * radius;
+    let dc = dc2.sqrt();
+    let wc = to_c / dc;
+    // 1 − cosθ uniform in [0, 1 − cosθmax].
+    let one_minus_cos_max = one_minus_cos_max(r2, dc2);
+    let one_minus_cos = u.0 * one_minus_cos_max;
+    let cos_t = one - one_minus_cos;
+    let sin2_t = (one_minus_cos * (R::splat(2.0) - one_minus_cos)).max(R::splat(0.0));
+    let sin_t = sin2_t.sqrt();
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    let wi = Basis::from_z(wc).to_world(V3::new(sin_t * cos_p, sin_t * sin_p, cos_t));
+    // Distance to the near intersection along wi (pbrt's formulation, clamped at the
+    // silhouette where the discriminant rounds below zero).
+    let ds = dc * cos_t - (r2 - dc2 * sin2_t).max(R::splat(0.0)).sqrt();
+    let q = p + wi * ds;
+    let n = (q - center).normalize();
+    ConeLanes {
+        valid: !dc2.le(r2),
+        wi,
+        point: center + n * radius,
+        normal: n,
+        pdf: cone_pdf(one_minus_cos_max),
+    }
+}
+
 /// `1 − cosθmax` of the cone a sphere of squared radius `r2` subtends from squared
 /// distance `dc2 > r2`, written to stay accurate for small cones.
-#[inline]
-fn one_minus_cos_max(r2: f32, dc2: f32) -> f32 {
+#[inline(always)]
+fn one_minus_cos_max<R: Real>(r2: R, dc2: R) -> R {
     let sin2_max = r2 / dc2;
-    let cos_max = (1.0 - sin2_max).max(0.0).sqrt();
-    sin2_max / (1.0 + cos_max)
+    let cos_max = (R::splat(1.0) - sin2_max).max(R::splat(0.0)).sqrt();
+    sin2_max / (R::splat(1.0) + cos_max)
 }
 
 /// The uniform density over a cone of `1 − cosθmax` = `one_minus_cos_max`, per steradian.
-#[inline]
-fn cone_pdf(one_minus_cos_max: f32) -> f32 {
-    1.0 / (2.0 * PI * one_minus_cos_max)
+#[inline(always)]
+fn cone_pdf<R: Real>(one_minus_cos_max: R) -> R {
+    R::splat(1.0) / (R::splat(2.0 * PI) * one_minus_cos_max)
 }
 
 /// `GeometryFactor(P, L) = |N_P·D · N_L·D| / |D|⁴` with `D = L − P`: the Jacobian

@@ -2,6 +2,7 @@
 //! an orthonormal [`Frame`] and a robust ray-origin offset.
 #![forbid(unsafe_code)]
 
+use crate::lanes::{Basis, Bits, Real, V3};
 pub use glam::{Quat, Vec2, Vec3};
 
 /// A ray `origin + t·dir`, valid for `t` in `[tmin, tmax)`.
@@ -65,15 +66,14 @@ pub struct Frame {
 }
 
 impl Frame {
-    /// Builds a frame around the unit vector `n` (Duff et al., "Building an Orthonormal
-    /// Basis, Revisited", 2017: branchless and continuous except at one sign flip).
+    /// Builds a frame around the unit vector `n` ([`Basis::from_z`], one lane).
     pub fn from_z(n: Vec3) -> Self {
-        let sign = 1.0f32.copysign(n.z);
-        let a = -1.0 / (sign + n.z);
-        let b = n.x * n.y * a;
-        let x = Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x);
-        let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
-        Frame { x, y, z: n }
+        let b = Basis::from_z(V3::from(n));
+        Frame {
+            x: b.x.into(),
+            y: b.y.into(),
+            z: n,
+        }
     }
 
     /// Local coordinates → world.
@@ -97,60 +97,58 @@ impl Frame {
 /// offset, elsewhere it moves each coordinate a fixed number of ULPs, so the offset grows
 /// with the floating-point spacing of the coordinates instead of being a bare epsilon.
 pub fn offset_ray_origin(p: Vec3, n: Vec3) -> Vec3 {
+    offset_ray_origin_lanes(V3::from(p), V3::from(n)).into()
+}
+
+/// [`offset_ray_origin`] in lanes.
+#[inline(always)]
+pub fn offset_ray_origin_lanes<R: Real>(p: V3<R>, n: V3<R>) -> V3<R> {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
     const INT_SCALE: f32 = 256.0;
-    let of_i = [
-        (INT_SCALE * n.x) as i32,
-        (INT_SCALE * n.y) as i32,
-        (INT_SCALE * n.z) as i32,
-    ];
-    let bump = |c: f32, o: i32| -> f32 {
-        let bits = c.to_bits() as i32;
-        let moved = if c < 0.0 {
-            bits.wrapping_sub(o)
-        } else {
-            bits.wrapping_add(o)
-        };
-        f32::from_bits(moved as u32)
+    let bump = |c: R, n: R| -> R {
+        // Move the bit pattern by (256 n) ULPs, away from zero for a positive n.
+        let o = (R::splat(INT_SCALE) * n).to_i32_bits();
+        let bits = c.to_bits();
+        let moved = R::from_bits(<R::Bits as Bits>::select(
+            c.lt(R::splat(0.0)),
+            bits.wrapping_sub(o),
+            bits.wrapping_add(o),
+        ));
+        R::select(
+            c.abs().lt(R::splat(ORIGIN)),
+            c + R::splat(FLOAT_SCALE) * n,
+            moved,
+        )
     };
-    let p_i = Vec3::new(bump(p.x, of_i[0]), bump(p.y, of_i[1]), bump(p.z, of_i[2]));
-    Vec3::new(
-        if p.x.abs() < ORIGIN {
-            p.x + FLOAT_SCALE * n.x
-        } else {
-            p_i.x
-        },
-        if p.y.abs() < ORIGIN {
-            p.y + FLOAT_SCALE * n.y
-        } else {
-            p_i.y
-        },
-        if p.z.abs() < ORIGIN {
-            p.z + FLOAT_SCALE * n.z
-        } else {
-            p_i.z
-        },
-    )
+    V3::new(bump(p.x, n.x), bump(p.y, n.y), bump(p.z, n.z))
 }
 
 /// `(sin 2πu, cos 2πu)` for `u` in `[0, 1)` — the azimuth of every direction sampler —
 /// without a libm call: the angle is reduced to `[−π/4, π/4]` around the nearest quarter
 /// turn and both are Taylor polynomials there (degree 7 and 8, absolute error below
 /// 4e-7), the quarter turn applied by a swap and two sign flips, with no branch.
-#[inline]
-pub fn sin_cos_2pi(u: f32) -> (f32, f32) {
+#[inline(always)]
+pub fn sin_cos_2pi<R: Real>(u: R) -> (R, R) {
     // The nearest quarter turn (u ≥ 0, so truncation is a floor).
-    let q = (u * 4.0 + 0.5) as u32;
-    let t = (u - q as f32 * 0.25) * std::f32::consts::TAU;
+    let q = (u * R::splat(4.0) + R::splat(0.5)).to_u32();
+    let t = (u - R::from_small_u32(q) * R::splat(0.25)) * R::splat(std::f32::consts::TAU);
     let t2 = t * t;
-    let s = t * (1.0 + t2 * (-1.0 / 6.0 + t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0))));
-    let c = 1.0 + t2 * (-0.5 + t2 * (1.0 / 24.0 + t2 * (-1.0 / 720.0 + t2 * (1.0 / 40320.0))));
+    let c = |x: f32| R::splat(x);
+    let s = t * (c(1.0) + t2 * (c(-1.0 / 6.0) + t2 * (c(1.0 / 120.0) - t2 * c(1.0 / 5040.0))));
+    let co = c(1.0)
+        + t2 * (c(-0.5) + t2 * (c(1.0 / 24.0) + t2 * (c(-1.0 / 720.0) + t2 * c(1.0 / 40320.0))));
     // sin(t + qπ/2), cos(t + qπ/2): odd quarters swap the two; the sine is negative in
     // quarters 2 and 3, the cosine in 1 and 2.
-    let (a, b) = if q & 1 == 1 { (c, s) } else { (s, c) };
-    let flip = |x: f32, neg: u32| f32::from_bits(x.to_bits() ^ ((neg & 2) << 30));
-    (flip(a, q), flip(b, q + 1))
+    let odd = (q & <R::Bits as Bits>::splat(1)).eq(<R::Bits as Bits>::splat(1));
+    let (a, b) = (R::select(odd, co, s), R::select(odd, s, co));
+    let flip = |x: R, neg: R::Bits| {
+        R::from_bits(x.to_bits() ^ (neg & <R::Bits as Bits>::splat(2)).shl(30))
+    };
+    (
+        flip(a, q),
+        flip(b, q.wrapping_add(<R::Bits as Bits>::splat(1))),
+    )
 }
 
 #[cfg(test)]

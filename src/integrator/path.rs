@@ -23,6 +23,7 @@
 use super::{RayCounts, Roulette, Strategy};
 use crate::accel::Accel;
 use crate::film::SurfaceSample;
+use crate::lanes::Real;
 use crate::light::{Light, geometry_factor};
 use crate::material::{Brdf, Material, Microfacet};
 use crate::math::{Ray, Vec2, Vec3};
@@ -31,16 +32,16 @@ use crate::scene::{Hit, Scene, SphereLight, SurfacePoint};
 
 /// Shadow rays stop this fraction short of the light point so that the light's own
 /// surface, which the ray reaches at `t ≈ 1`, never counts as a blocker.
-const SHADOW_RAY_SHRINK: f32 = 1e-4;
+pub(super) const SHADOW_RAY_SHRINK: f32 = 1e-4;
 
 /// Estimates radiance along camera rays through one scene and one backend.
 pub struct PathTracer<'a> {
     pub(super) scene: &'a Scene,
     pub(super) accel: &'a dyn Accel,
-    strategy: Strategy,
-    roulette: Roulette,
+    pub(super) strategy: Strategy,
+    pub(super) roulette: Roulette,
     /// First bounce of throughput roulette.
-    rr_depth: u32,
+    pub(super) rr_depth: u32,
     /// Most scattering events per path (`u32::MAX`: unlimited).
     pub(super) max_depth: u32,
     /// The normal distribution of glossy materials.
@@ -404,11 +405,11 @@ pub(super) enum Scatter {
 }
 
 /// Veach's power heuristic (β = 2) for the sample of density `a` against `b`.
-#[inline]
-pub fn power_heuristic(a: f32, b: f32) -> f32 {
+#[inline(always)]
+pub fn power_heuristic<R: Real>(a: R, b: R) -> R {
     let (a2, b2) = (a * a, b * b);
-    if a2.is_infinite() {
-        return 1.0;
-    }
-    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+    let sum = a2 + b2;
+    let ratio = R::select(sum.gt(R::splat(0.0)), a2 / sum, R::splat(0.0));
+    // An infinite a² wins outright (a NaN one gives the ratio's 0, as `NaN > 0` fails).
+    R::select(a2.ge(R::splat(f32::INFINITY)), R::splat(1.0), ratio)
 }

@@ -11,6 +11,7 @@ mod tests;
 
 pub use microfacet::{Distribution, Microfacet};
 
+use crate::lanes::{Basis, Real, V3};
 use crate::math::{Frame, Vec3};
 use crate::sampler::Sampler;
 use std::f32::consts::PI;
@@ -117,20 +118,38 @@ pub struct Lambertian {
 
 impl Brdf for Lambertian {
     fn eval(&self, n: Vec3, _wo: Vec3, wi: Vec3) -> Vec3 {
-        if n.dot(wi) > 0.0 {
-            self.kd / PI
-        } else {
-            Vec3::ZERO
-        }
+        lambertian_eval(V3::from(self.kd), V3::from(n), V3::from(wi)).into()
     }
 
     fn sample(&self, n: Vec3, _wo: Vec3, sampler: &mut impl Sampler) -> Vec3 {
-        Frame::from_z(n).to_world(sample_cosine_hemisphere(sampler.next_2d()))
+        let u = sampler.next_2d();
+        lambertian_sample(V3::from(n), (u.x, u.y)).into()
     }
 
     fn pdf(&self, n: Vec3, _wo: Vec3, wi: Vec3) -> f32 {
-        (n.dot(wi)).max(0.0) / PI
+        lambertian_pdf(V3::from(n), V3::from(wi))
     }
+}
+
+/// The Lambertian BRDF `Kd / π` of albedo `kd` at unit normal `n` for direction `wi`
+/// (zero below `n`), in lanes.
+#[inline(always)]
+pub fn lambertian_eval<R: Real>(kd: V3<R>, n: V3<R>, wi: V3<R>) -> V3<R> {
+    let above = n.dot(wi).gt(R::splat(0.0));
+    let zero = R::splat(0.0);
+    V3::select(above, kd / R::splat(PI), V3::new(zero, zero, zero))
+}
+
+/// The density of [`lambertian_sample`]: `max(n·wi, 0) / π`, in lanes.
+#[inline(always)]
+pub fn lambertian_pdf<R: Real>(n: V3<R>, wi: V3<R>) -> R {
+    n.dot(wi).max(R::splat(0.0)) / R::splat(PI)
+}
+
+/// A cosine-weighted direction about the unit normal `n` from the numbers `u`, in lanes.
+#[inline(always)]
+pub fn lambertian_sample<R: Real>(n: V3<R>, u: (R, R)) -> V3<R> {
+    Basis::from_z(n).to_world(cosine_hemisphere(u))
 }
 
 /// Relative luminance (Rec. 709 weights) of a colour.
@@ -273,8 +292,14 @@ impl Brdf for SurfaceBrdf {
 /// Cosine-weighted direction about +Z, the chapter's `SampleLobe(N, sqrt(ξ1), 2πξ2)`:
 /// `cos θ = sqrt(ξ1)`, `φ = 2πξ2`. Density `cos θ / π`.
 pub fn sample_cosine_hemisphere(u: crate::math::Vec2) -> Vec3 {
-    let cos_t = u.x.sqrt();
-    let sin_t = (1.0 - u.x).max(0.0).sqrt();
-    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
-    Vec3::new(sin_t * cos_p, sin_t * sin_p, cos_t)
+    cosine_hemisphere((u.x, u.y)).into()
+}
+
+/// [`sample_cosine_hemisphere`] in lanes.
+#[inline(always)]
+pub fn cosine_hemisphere<R: Real>(u: (R, R)) -> V3<R> {
+    let cos_t = u.0.sqrt();
+    let sin_t = (R::splat(1.0) - u.0).max(R::splat(0.0)).sqrt();
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    V3::new(sin_t * cos_p, sin_t * sin_p, cos_t)
 }

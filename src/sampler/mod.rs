@@ -29,6 +29,7 @@ mod sobol;
 pub use independent::IndependentSampler;
 pub use sobol::SobolSampler;
 
+use crate::lanes::{Bits, F8, Real};
 use crate::math::Vec2;
 use std::fmt;
 use std::str::FromStr;
@@ -43,6 +44,24 @@ pub trait Sampler {
     fn next_1d(&mut self) -> f32;
     /// The next dimension pair: a uniform point in `[0, 1)²`.
     fn next_2d(&mut self) -> Vec2;
+    /// [`Sampler::next_1d`] of eight samplers at once, lane `i` from `s[i]` (the same
+    /// numbers, computed in lanes where the sampler can).
+    #[inline(always)]
+    fn next_1d_x8(s: &mut [Self; 8]) -> F8
+    where
+        Self: Sized,
+    {
+        F8::from_fn(|i| s[i].next_1d())
+    }
+    /// [`Sampler::next_2d`] of eight samplers at once, as [`Sampler::next_1d_x8`].
+    #[inline(always)]
+    fn next_2d_x8(s: &mut [Self; 8]) -> (F8, F8)
+    where
+        Self: Sized,
+    {
+        let u: [Vec2; 8] = std::array::from_fn(|i| s[i].next_2d());
+        (F8::from_fn(|i| u[i].x), F8::from_fn(|i| u[i].y))
+    }
 }
 
 /// Which sampler a render uses.
@@ -101,7 +120,7 @@ pub(crate) fn key(seed: u64, pixel: u64) -> u64 {
 }
 
 /// `u32` → `[0, 1)` from its 24 high bits (so it never rounds up to 1).
-#[inline]
-pub(crate) fn unit_f32(x: u32) -> f32 {
-    (x >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+#[inline(always)]
+pub(crate) fn unit_f32<B: Bits, R: Real<Bits = B>>(x: B) -> R {
+    R::from_small_u32(x.shr(8)) * R::splat(1.0 / (1u32 << 24) as f32)
 }

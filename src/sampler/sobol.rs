@@ -25,6 +25,7 @@
 //! and four table look-ups — no loops, no allocation.
 
 use super::{Sampler, key, unit_f32};
+use crate::lanes::{Bits, F8, U8};
 use crate::math::Vec2;
 
 /// The Sobol sampler of one pixel sample, for a film whose passes are dealt to `GROUPS`
@@ -88,30 +89,70 @@ impl<const GROUPS: u64> Sampler for SobolSampler<GROUPS> {
     #[inline]
     fn next_1d(&mut self) -> f32 {
         let (s_index, s_x, _) = self.next_seeds();
-        let i = shuffle_reversed(self.rindex, s_index);
-        unit_f32(owen_dim0(i, s_x))
+        point_1d(self.rindex, s_index, s_x)
     }
 
     #[inline]
     fn next_2d(&mut self) -> Vec2 {
         let (s_index, s_x, s_y) = self.next_seeds();
-        let i = shuffle_reversed(self.rindex, s_index);
-        Vec2::new(
-            unit_f32(owen_dim0(i, s_x)),
-            unit_f32(laine_karras(sobol_dim1_reversed(i), s_y).reverse_bits()),
+        let (x, y) = point_2d(self.rindex, s_index, s_x, s_y);
+        Vec2::new(x, y)
+    }
+
+    #[inline(always)]
+    fn next_1d_x8(s: &mut [Self; 8]) -> F8 {
+        let seeds: [(u32, u32, u32); 8] = std::array::from_fn(|i| s[i].next_seeds());
+        point_1d(
+            U8::from_fn(|i| s[i].rindex),
+            U8::from_fn(|i| seeds[i].0),
+            U8::from_fn(|i| seeds[i].1),
+        )
+    }
+
+    #[inline(always)]
+    fn next_2d_x8(s: &mut [Self; 8]) -> (F8, F8) {
+        let seeds: [(u32, u32, u32); 8] = std::array::from_fn(|i| s[i].next_seeds());
+        point_2d(
+            U8::from_fn(|i| s[i].rindex),
+            U8::from_fn(|i| seeds[i].0),
+            U8::from_fn(|i| seeds[i].1),
+            U8::from_fn(|i| seeds[i].2),
         )
     }
 }
 
+/// The 1-D draw of the point whose reversed index is `rindex`, under a slot's index
+/// shuffle and x scramble: in lanes, one per sampler.
+#[inline(always)]
+fn point_1d<B: Bits, R: crate::lanes::Real<Bits = B>>(rindex: B, s_index: B, s_x: B) -> R {
+    let i = shuffle_reversed(rindex, s_index);
+    unit_f32(owen_dim0(i, s_x))
+}
+
+/// The 2-D draw of the point whose reversed index is `rindex`, under a slot's seeds.
+#[inline(always)]
+fn point_2d<B: Bits, R: crate::lanes::Real<Bits = B>>(
+    rindex: B,
+    s_index: B,
+    s_x: B,
+    s_y: B,
+) -> (R, R) {
+    let i = shuffle_reversed(rindex, s_index);
+    (
+        unit_f32(owen_dim0(i, s_x)),
+        unit_f32(laine_karras(sobol_dim1_reversed(i), s_y).reverse_bits()),
+    )
+}
+
 /// Laine–Karras permutation: a bijection on `u32` in which bit `k` of the result depends
 /// only on bits `0..=k` of `x` (and on the seed).
-#[inline]
-fn laine_karras(mut x: u32, seed: u32) -> u32 {
-    x ^= x.wrapping_mul(0x3d20_adea);
+#[inline(always)]
+fn laine_karras<B: Bits>(mut x: B, seed: B) -> B {
+    x = x ^ x.wrapping_mul(B::splat(0x3d20_adea));
     x = x.wrapping_add(seed);
-    x = x.wrapping_mul((seed >> 16) | 1);
-    x ^= x.wrapping_mul(0x0552_6c56);
-    x ^= x.wrapping_mul(0x53a2_2864);
+    x = x.wrapping_mul(seed.shr(16) | B::splat(1));
+    x = x ^ x.wrapping_mul(B::splat(0x0552_6c56));
+    x = x ^ x.wrapping_mul(B::splat(0x53a2_2864));
     x
 }
 
@@ -130,15 +171,15 @@ fn shuffle(i: u32, seed: u32) -> u32 {
 }
 
 /// [`shuffle`] of the index whose bit reversal is `rindex` (precomputed once per sample).
-#[inline]
-fn shuffle_reversed(rindex: u32, seed: u32) -> u32 {
+#[inline(always)]
+fn shuffle_reversed<B: Bits>(rindex: B, seed: B) -> B {
     laine_karras(rindex, seed).reverse_bits()
 }
 
 /// Owen-scrambled Sobol dimension 0 of index `i`: `owen(reverse(i))`, with the two
 /// reversals cancelled.
-#[inline]
-fn owen_dim0(i: u32, seed: u32) -> u32 {
+#[inline(always)]
+fn owen_dim0<B: Bits>(i: B, seed: B) -> B {
     laine_karras(i, seed).reverse_bits()
 }
 
@@ -187,13 +228,15 @@ fn sobol_dim1(i: u32) -> u32 {
 }
 
 /// Sobol dimension 1 of point `i`, bit-reversed (what the Owen scramble hashes).
-#[inline]
-fn sobol_dim1_reversed(i: u32) -> u32 {
-    let b = i.to_le_bytes();
-    TABLES[0][b[0] as usize]
-        ^ TABLES[1][b[1] as usize]
-        ^ TABLES[2][b[2] as usize]
-        ^ TABLES[3][b[3] as usize]
+#[inline(always)]
+fn sobol_dim1_reversed<B: Bits>(i: B) -> B {
+    i.map(|i| {
+        let b = i.to_le_bytes();
+        TABLES[0][b[0] as usize]
+            ^ TABLES[1][b[1] as usize]
+            ^ TABLES[2][b[2] as usize]
+            ^ TABLES[3][b[3] as usize]
+    })
 }
 
 #[cfg(test)]

@@ -40,6 +40,7 @@ pub fn load_or_bundled(
 }
 
 use crate::camera::Camera;
+use crate::lanes::{Real, V3};
 use crate::material::Material;
 use crate::math::{Ray, Vec3};
 
@@ -121,11 +122,23 @@ impl SurfacePoint {
     /// shadow rays alike never hit the surface they leave.
     #[inline]
     pub fn spawn_origin(&self, dir: Vec3) -> Vec3 {
-        if self.ng.dot(dir) >= 0.0 {
-            self.origin
-        } else {
-            crate::math::offset_ray_origin(self.p, -self.ng)
-        }
+        Self::spawn_origin_lanes(
+            self.p.into(),
+            self.ng.into(),
+            self.origin.into(),
+            dir.into(),
+        )
+        .into()
+    }
+
+    /// [`SurfacePoint::spawn_origin`] of points (`p`, `ng`, `origin`) in lanes.
+    #[inline(always)]
+    pub fn spawn_origin_lanes<R: Real>(p: V3<R>, ng: V3<R>, origin: V3<R>, dir: V3<R>) -> V3<R> {
+        V3::select(
+            ng.dot(dir).ge(R::splat(0.0)),
+            origin,
+            crate::math::offset_ray_origin_lanes(p, -ng),
+        )
     }
 }
 

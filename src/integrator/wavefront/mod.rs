@@ -24,15 +24,19 @@
 //! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
 #![forbid(unsafe_code)]
 
+mod lanes;
 mod paths;
 
 use super::path::{Scatter, visible_surface};
 use super::{PathTracer, RayCounts, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
+use crate::lanes::{LANES, with_widest_isa};
+use crate::material::SurfaceBrdf;
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::SurfacePoint;
+use lanes::SurfaceLanes;
 use paths::Paths;
 
 /// The shadow rays of one light stage, and what each adds when it is clear.
@@ -70,7 +74,26 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// One radiance sample for every pixel of row `y` (0 = bottom) in `pass`, into
     /// `radiance` (the row); with `surfaces`, each pixel's first visible surface too
     /// ([`SurfaceSample::MISS`] where the camera ray misses). Returns the rays traced.
+    ///
+    /// The stages run compiled for the widest instruction set the lanes use on this
+    /// machine ([`with_widest_isa`]); the image is the same bits on any.
     pub fn render_row<S: Sampler>(
+        &self,
+        y: u32,
+        pass: u32,
+        seed: u64,
+        radiance: &mut [Vec3],
+        surfaces: Option<&mut [SurfaceSample]>,
+    ) -> RayCounts {
+        with_widest_isa(
+            #[inline(always)]
+            || self.render_row_stages::<S>(y, pass, seed, radiance, surfaces),
+        )
+    }
+
+    /// [`Self::render_row`], the stages.
+    #[inline(always)]
+    fn render_row_stages<S: Sampler>(
         &self,
         y: u32,
         pass: u32,
@@ -152,10 +175,32 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         counts
     }
 
-    /// `SampleLight` at every path's surface point: the shadow rays to trace.
+    /// `SampleLight` at every path's surface point: the shadow rays to trace. Eight paths
+    /// at a time in lanes ([`lanes::connect_light_mis`]), the rest one by one.
+    #[inline(always)]
     fn sample_lights<S: Sampler>(&self, paths: &mut Paths<S>, shadows: &mut Shadows) {
         shadows.clear();
-        for i in 0..paths.len() {
+        let mut done = 0;
+        while done + LANES <= paths.len() {
+            let r = done..done + LANES;
+            let at = SurfaceLanes::gather(&paths.point[r.clone()], &paths.wo[r.clone()]);
+            let brdf: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+            let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
+            let Some(links) = lanes::connect_light_mis(self.tracer, &at, brdf, samplers) else {
+                break;
+            };
+            for k in 0..LANES {
+                if links.valid.get(k) {
+                    let i = done + k;
+                    shadows.ray.push(links.shadow(k));
+                    shadows.except.push(links.light_shape.0[k]);
+                    shadows.value.push(paths.w[i] * links.value.lane(k));
+                    shadows.pixel.push(paths.pixel[i]);
+                }
+            }
+            done += LANES;
+        }
+        for i in done..paths.len() {
             let link = self.tracer.connect_light(
                 &paths.point[i],
                 paths.wo[i],
@@ -187,9 +232,51 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     }
 
     /// Russian roulette and `SampleBRDF` at every path's surface point: the extension
-    /// rays of the paths that go on.
+    /// rays of the paths that go on. Eight Lambertian paths at a time in lanes
+    /// ([`lanes::scatter_diffuse`]); eight with a glossy one among them, and the rest,
+    /// one by one.
+    #[inline(always)]
     fn sample_brdfs<S: Sampler>(&self, paths: &mut Paths<S>, counts: &mut RayCounts) {
-        for i in 0..paths.len() {
+        let mut done = 0;
+        while done + LANES <= paths.len() {
+            let r = done..done + LANES;
+            let brdf: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+            let Some(kd) = lanes::diffuse_albedos(brdf) else {
+                for i in r {
+                    self.scatter_one(paths, i, counts);
+                }
+                done += LANES;
+                continue;
+            };
+            let at = SurfaceLanes::gather(&paths.point[r.clone()], &paths.wo[r.clone()]);
+            let (bounce, w) = (&paths.bounce[r.clone()], &paths.w[r.clone()]);
+            let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
+            let sc = lanes::scatter_diffuse(self.tracer, &at, kd, bounce, w, samplers);
+            for k in 0..LANES {
+                let i = done + k;
+                if sc.absorbed.get(k) {
+                    paths.alive[i] = false;
+                } else if sc.below.get(k) {
+                    counts.below_surface += 1;
+                    paths.alive[i] = false;
+                } else {
+                    paths.w[i] *= sc.weight.lane(k);
+                    paths.from[i] = paths.point[i].p;
+                    paths.ray[i] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
+                    paths.pdf_brdf[i] = sc.pdf_brdf.0[k];
+                }
+            }
+            done += LANES;
+        }
+        for i in done..paths.len() {
+            self.scatter_one(paths, i, counts);
+        }
+    }
+
+    /// Russian roulette and `SampleBRDF` for path `i` alone.
+    #[inline(always)]
+    fn scatter_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, counts: &mut RayCounts) {
+        {
             let p = &paths.point[i];
             let scatter = self.tracer.scatter(
                 p,

@@ -286,8 +286,8 @@ fn a_broken_scramble_fails_the_stratification_test() {
         let full_hash = |x: u32, seed: u32| (mix64(u64::from(x) ^ u64::from(seed) << 32)) as u32;
         let i = shuffle(s.rindex.reverse_bits(), s_index);
         Vec2::new(
-            unit_f32(full_hash(i.reverse_bits(), s_x)),
-            unit_f32(full_hash(sobol_dim1(i), s_y)),
+            unit_f32::<u32, f32>(full_hash(i.reverse_bits(), s_x)),
+            unit_f32::<u32, f32>(full_hash(sobol_dim1(i), s_y)),
         )
     };
     let g = gain(broken);
@@ -331,13 +331,16 @@ fn fast_draws_equal_the_definition_in<const G: u64>() {
             let (s_index, s_x, s_y) = t.next_seeds();
             let i = shuffle((pass / G) as u32, s_index);
             let want = Vec2::new(
-                unit_f32(owen(i.reverse_bits(), s_x)),
-                unit_f32(owen(sobol_dim1(i), s_y)),
+                unit_f32::<u32, f32>(owen(i.reverse_bits(), s_x)),
+                unit_f32::<u32, f32>(owen(sobol_dim1(i), s_y)),
             );
             assert_eq!(s.next_2d(), want, "{G} groups, pass {pass}");
             let (s_index, s_x, _) = t.next_seeds();
             let i = shuffle((pass / G) as u32, s_index);
-            assert_eq!(s.next_1d(), unit_f32(owen(i.reverse_bits(), s_x)));
+            assert_eq!(
+                s.next_1d(),
+                unit_f32::<u32, f32>(owen(i.reverse_bits(), s_x))
+            );
         }
     }
 }

@@ -1,0 +1,200 @@
+//! The wavefront's stages eight paths at a time: `SampleLight` (MIS) and roulette with
+//! `SampleBRDF` (Lambertian), in [`F8`] lanes.
+//!
+//! The arithmetic is the scalar loop's own, written once over the lane type: the
+//! sampler's draws ([`Sampler::next_2d_x8`]), the cone sampling of a sphere light
+//! ([`sample_cone`]), the Lambertian BRDF ([`lambertian_eval`], [`lambertian_pdf`],
+//! [`lambertian_sample`]), the power heuristic and the ray-origin offset. Each lane
+//! rounds as the scalar operation does, and the decisions (a light sample refused, a
+//! path absorbed) are the scalar loop's comparisons, NaN cases included, so a lane ends
+//! with the bits the scalar loop gives that path. What stays scalar per lane: the light
+//! picked (a table look-up), a glossy lobe's eval and pdf, and the stages the lanes do
+//! not cover (explicit light sampling, glossy `SampleBRDF`), which take the scalar loop's
+//! functions path by path.
+
+use super::super::PathTracer;
+use super::super::path::{SHADOW_RAY_SHRINK, power_heuristic};
+use crate::integrator::Strategy;
+use crate::lanes::{F8, M8, Mask, Real, U8, V3};
+use crate::light::sample_cone;
+use crate::material::{Brdf, SurfaceBrdf, lambertian_eval, lambertian_pdf, lambertian_sample};
+use crate::math::{Ray, Vec3};
+use crate::sampler::Sampler;
+use crate::scene::SurfacePoint;
+
+/// Eight surface points and their `wo`, in lanes.
+pub(super) struct SurfaceLanes {
+    pub p: V3<F8>,
+    pub ns: V3<F8>,
+    pub ng: V3<F8>,
+    pub origin: V3<F8>,
+    pub wo: V3<F8>,
+}
+
+impl SurfaceLanes {
+    /// The lanes of `points[0..8]` and `wo[0..8]`.
+    #[inline(always)]
+    pub fn gather(points: &[SurfacePoint], wo: &[Vec3]) -> Self {
+        SurfaceLanes {
+            p: V3::from_fn(|i| points[i].p),
+            ns: V3::from_fn(|i| points[i].ns),
+            ng: V3::from_fn(|i| points[i].ng),
+            origin: V3::from_fn(|i| points[i].origin),
+            wo: V3::from_fn(|i| wo[i]),
+        }
+    }
+
+    /// Where a ray leaving in `dir` starts ([`SurfacePoint::spawn_origin`]).
+    #[inline(always)]
+    fn spawn_origin(&self, dir: V3<F8>) -> V3<F8> {
+        SurfacePoint::spawn_origin_lanes(self.p, self.ng, self.origin, dir)
+    }
+}
+
+/// Eight light connections: where `valid`, the shadow segment from `origin` along `dir`
+/// (to `t = 1 − shrink`), the light's shape and the contribution before the path weight.
+pub(super) struct LinkLanes {
+    pub valid: M8,
+    pub origin: V3<F8>,
+    pub dir: V3<F8>,
+    pub light_shape: U8,
+    pub value: V3<F8>,
+}
+
+impl LinkLanes {
+    /// Lane `i`'s shadow ray.
+    #[inline(always)]
+    pub fn shadow(&self, i: usize) -> Ray {
+        Ray::segment(
+            self.origin.lane(i),
+            self.dir.lane(i),
+            0.0,
+            1.0 - SHADOW_RAY_SHRINK,
+        )
+    }
+}
+
+/// Eight scatterings ([`PathTracer::scatter`] in lanes): a lane goes on where neither
+/// `absorbed` nor `below` is set.
+pub(super) struct ScatterLanes {
+    pub absorbed: M8,
+    pub below: M8,
+    pub origin: V3<F8>,
+    pub dir: V3<F8>,
+    pub weight: V3<F8>,
+    pub pdf_brdf: F8,
+}
+
+/// The eight BRDFs' `(eval · cos, pdf)` for directions `wi`: in lanes where all eight
+/// are Lambertian, else lane by lane through [`Brdf`].
+#[inline(always)]
+fn eval_pdf(brdf: &[SurfaceBrdf; 8], at: &SurfaceLanes, wi: V3<F8>) -> (V3<F8>, F8) {
+    match diffuse_albedos(brdf) {
+        Some(kd) => (lambertian_eval(kd, at.ns, wi), lambertian_pdf(at.ns, wi)),
+        None => {
+            let f: [Vec3; 8] =
+                std::array::from_fn(|i| brdf[i].eval(at.ns.lane(i), at.wo.lane(i), wi.lane(i)));
+            let pdf = F8::from_fn(|i| brdf[i].pdf(at.ns.lane(i), at.wo.lane(i), wi.lane(i)));
+            (V3::from_fn(|i| f[i]), pdf)
+        }
+    }
+}
+
+/// The albedos of eight Lambertian BRDFs, `None` if any lane is glossy.
+#[inline(always)]
+pub(super) fn diffuse_albedos(brdf: &[SurfaceBrdf; 8]) -> Option<V3<F8>> {
+    let mut kd = [Vec3::ZERO; 8];
+    for (k, b) in kd.iter_mut().zip(brdf) {
+        match b {
+            SurfaceBrdf::Diffuse(l) => *k = l.kd,
+            SurfaceBrdf::Glossy(_) => return None,
+        }
+    }
+    Some(V3::from_fn(|i| kd[i]))
+}
+
+/// `SampleLight` with MIS for eight paths ([`PathTracer::connect_light`] under
+/// [`Strategy::Mis`], in lanes); `None` for the other strategies (the caller takes the
+/// scalar stage) and for a scene without lights (no numbers drawn, as in the scalar loop).
+#[inline(always)]
+pub(super) fn connect_light_mis<S: Sampler>(
+    t: &PathTracer<'_>,
+    at: &SurfaceLanes,
+    brdf: &[SurfaceBrdf; 8],
+    samplers: &mut [S; 8],
+) -> Option<LinkLanes> {
+    let lights = &t.scene.lights;
+    if t.strategy != Strategy::Mis || lights.is_empty() {
+        return None;
+    }
+    // pick_light: a light uniformly (no number with one light), then two for the point.
+    let n = lights.len();
+    let pick = if n > 1 {
+        S::next_1d_x8(samplers)
+    } else {
+        F8::splat(0.0)
+    };
+    let u = S::next_2d_x8(samplers);
+    let index: [usize; 8] = std::array::from_fn(|i| ((pick.0[i] * n as f32) as usize).min(n - 1));
+    let light = |i: usize| &lights[index[i]];
+    let center = V3::from_fn(|i| light(i).center);
+    let radius = F8::from_fn(|i| light(i).radius);
+    let radiance = V3::from_fn(|i| light(i).radiance);
+    let cone = sample_cone(center, radius, at.p, u);
+    let wi = cone.wi;
+    let pdf_light = cone.pdf * F8::splat(1.0 / n as f32);
+    let cos = at.ns.dot(wi);
+    let zero = F8::splat(0.0);
+    let valid = cone.valid & !cos.le(zero) & pdf_light.is_finite() & !pdf_light.le(zero);
+    if !valid.any() {
+        return Some(LinkLanes {
+            valid,
+            origin: wi,
+            dir: wi,
+            light_shape: U8::from_fn(|_| 0),
+            value: wi,
+        });
+    }
+    let (f, pdf_brdf) = eval_pdf(brdf, at, wi);
+    let f = f * cos;
+    let value = f * power_heuristic(pdf_light, pdf_brdf) * radiance / pdf_light;
+    let origin = at.spawn_origin(cone.point - at.p);
+    Some(LinkLanes {
+        valid,
+        origin,
+        dir: cone.point - origin,
+        light_shape: U8::from_fn(|i| light(i).shape),
+        value,
+    })
+}
+
+/// Russian roulette, then `SampleBRDF` of eight Lambertian surfaces of albedos `kd`
+/// ([`PathTracer::scatter`] in lanes), for paths at `bounce` of weights `w`.
+#[inline(always)]
+pub(super) fn scatter_diffuse<S: Sampler>(
+    t: &PathTracer<'_>,
+    at: &SurfaceLanes,
+    kd: V3<F8>,
+    bounce: &[u32],
+    w: &[Vec3],
+    samplers: &mut [S; 8],
+) -> ScatterLanes {
+    let survive = F8::from_fn(|i| t.roulette.survival(bounce[i], t.rr_depth, w[i]));
+    let roulette = S::next_1d_x8(samplers).ge(survive);
+    let n = at.ns;
+    let in_dir = lambertian_sample(n, S::next_2d_x8(samplers)); // SampleBRDF
+    let cos = n.dot(in_dir);
+    let zero = F8::splat(0.0);
+    let below = !roulette & cos.le(zero);
+    let f = lambertian_eval(kd, n, in_dir) * cos; // Kd · EvalScattering
+    let pdf_brdf = lambertian_pdf(n, in_dir); // pdfBrdf
+    let absorbed = roulette | (!below & pdf_brdf.le(zero));
+    ScatterLanes {
+        absorbed,
+        below,
+        origin: at.spawn_origin(in_dir),
+        dir: in_dir,
+        weight: f / (pdf_brdf * survive),
+        pdf_brdf,
+    }
+}
