@@ -332,3 +332,54 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::{self, BackendKind};
+    use crate::integrator::{Roulette, Strategy};
+    use crate::sampler::SobolSampler;
+    use crate::scene::{bundled_test_scene, load_scene};
+
+    /// The stages compiled for the build's baseline (SSE2 on x86-64) and as
+    /// [`Wavefront::render_row`] runs them ([`with_widest_isa`]: AVX2 where the CPU has
+    /// it) give the same bits, row by row, on a diffuse and a glossy scene.
+    #[test]
+    fn every_instruction_set_gives_the_same_rows() {
+        let glossy = load_scene(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenes/glossy.scn"
+        )))
+        .unwrap()
+        .scene;
+        for mut scene in [bundled_test_scene().scene, glossy] {
+            (scene.width, scene.height) = (48, 36);
+            let accel = accel::build(BackendKind::Obvhs, &scene).unwrap();
+            for strategy in [Strategy::Mis, Strategy::Explicit] {
+                let tracer =
+                    PathTracer::new(&scene, accel.as_ref(), strategy, Roulette::Throughput);
+                let wavefront = Wavefront::new(&tracer);
+                let mut rays = 0;
+                for pass in 0..2 {
+                    for y in (0..scene.height).step_by(5) {
+                        let w = scene.width as usize;
+                        let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
+                        let ca = wavefront.render_row::<SobolSampler>(y, pass, 3, &mut a, None);
+                        let cb =
+                            wavefront.render_row_stages::<SobolSampler>(y, pass, 3, &mut b, None);
+                        let bits = |v: &[Vec3]| -> Vec<u32> {
+                            v.iter()
+                                .flat_map(|c| c.to_array().map(f32::to_bits))
+                                .collect()
+                        };
+                        let differ = bits(&a).iter().zip(bits(&b)).position(|(p, q)| *p != q);
+                        assert_eq!(differ, None, "row {y} pass {pass} {strategy:?}: channel");
+                        assert_eq!(ca, cb);
+                        rays += ca.bounce;
+                    }
+                }
+                assert!(rays > 1000, "the rows traced paths ({rays} extension rays)");
+            }
+        }
+    }
+}
