@@ -14,10 +14,10 @@
 //! totals of a parallel render still come from `/proc/self/task/*/schedstat`, with the
 //! same 4 ms granularity per thread, over renders that last hundreds of milliseconds.
 
-use super::record::RecordedRays;
+use super::record::{Batch, RecordedRays};
 use crate::accel::Accel;
 use crate::film::Film;
-use crate::integrator::{RayCounts, Strategy};
+use crate::integrator::{PathLoop, RayCounts, Strategy};
 use crate::math::Ray;
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::{Sampler, SobolSampler};
@@ -150,6 +150,55 @@ pub fn time_occluded_except(accel: &dyn Accel, rays: &[Ray], except: &[Option<u3
     t0.elapsed()
 }
 
+/// Replays the closest-hit queries as the render asked them (`batches`: camera packets,
+/// batches of independent rays, single rays) on the calling thread; returns the wall
+/// time.
+pub fn time_closest_batched(accel: &dyn Accel, rays: &[Ray], batches: &[Batch]) -> Duration {
+    let mut hits = vec![None; batches.iter().map(|b| b.len).max().unwrap_or(0)];
+    let t0 = Instant::now();
+    let mut start = 0;
+    for b in batches {
+        let (r, h) = (black_box(&rays[start..start + b.len]), &mut hits[..b.len]);
+        match b {
+            Batch { len: 1, .. } => h[0] = accel.intersect(&r[0]),
+            Batch { coherent: true, .. } => accel.intersect_coherent(r, h),
+            _ => accel.intersect_batch(r, h),
+        }
+        black_box(&hits);
+        start += b.len;
+    }
+    t0.elapsed()
+}
+
+/// Replays the occlusion queries as the render asked them (`batches`), each skipping
+/// the shape recorded with it, on the calling thread; returns the wall time.
+pub fn time_occluded_batched(
+    accel: &dyn Accel,
+    rays: &[Ray],
+    except: &[Option<u32>],
+    batches: &[Batch],
+) -> Duration {
+    // A batched query always names its light (`Accel::occluded_batch`).
+    let shapes: Vec<u32> = except.iter().map(|e| e.unwrap_or(u32::MAX)).collect();
+    let mut out = vec![false; batches.iter().map(|b| b.len).max().unwrap_or(0)];
+    let t0 = Instant::now();
+    let mut start = 0;
+    for b in batches {
+        let r = black_box(&rays[start..start + b.len]);
+        if b.len == 1 {
+            out[0] = match except[start] {
+                Some(g) => accel.occluded_except(&r[0], g),
+                None => accel.occluded(&r[0]),
+            };
+        } else {
+            accel.occluded_batch(r, &shapes[start..start + b.len], &mut out[..b.len]);
+        }
+        black_box(&out);
+        start += b.len;
+    }
+    t0.elapsed()
+}
+
 /// The fastest replay of a recorded mix on one backend.
 #[derive(Clone, Copy, Debug)]
 pub struct Replay {
@@ -161,6 +210,10 @@ pub struct Replay {
     pub closest: Times,
     /// Fastest time for all occlusion queries.
     pub occlusion: Times,
+    /// Fastest time for all closest-hit queries asked in the render's batches.
+    pub closest_batched: Times,
+    /// Fastest time for all occlusion queries asked in the render's batches.
+    pub occlusion_batched: Times,
 }
 
 impl Replay {
@@ -190,6 +243,14 @@ impl Replay {
         ns_per_ray(self.rays(), self.closest.best() + self.occlusion.best())
     }
 
+    /// Mray/s over the whole mix asked in the render's batches, on-CPU time where known.
+    pub fn batched_mrays(&self) -> f64 {
+        mrays(
+            self.rays(),
+            self.closest_batched.best() + self.occlusion_batched.best(),
+        )
+    }
+
     fn rays(&self) -> usize {
         self.closest_rays + self.occlusion_rays
     }
@@ -199,6 +260,8 @@ impl Replay {
         Replay {
             closest: self.closest.min(o.closest),
             occlusion: self.occlusion.min(o.occlusion),
+            closest_batched: self.closest_batched.min(o.closest_batched),
+            occlusion_batched: self.occlusion_batched.min(o.occlusion_batched),
             ..self
         }
     }
@@ -214,6 +277,8 @@ pub fn replay(accels: &[&dyn Accel], rays: &RecordedRays, reps: u32) -> Vec<Repl
             occlusion_rays: rays.occlusion.len(),
             closest: Times::NONE,
             occlusion: Times::NONE,
+            closest_batched: Times::NONE,
+            occlusion_batched: Times::NONE,
         })
         .collect();
     for _ in 0..reps.max(1) {
@@ -223,6 +288,18 @@ pub fn replay(accels: &[&dyn Accel], rays: &RecordedRays, reps: u32) -> Vec<Repl
             let (_, t) =
                 timed(|| time_occluded_except(*accel, &rays.occlusion, &rays.occlusion_except));
             r.occlusion = r.occlusion.min(t);
+            let (_, t) =
+                timed(|| time_closest_batched(*accel, &rays.closest, &rays.closest_batches));
+            r.closest_batched = r.closest_batched.min(t);
+            let (_, t) = timed(|| {
+                time_occluded_batched(
+                    *accel,
+                    &rays.occlusion,
+                    &rays.occlusion_except,
+                    &rays.occlusion_batches,
+                )
+            });
+            r.occlusion_batched = r.occlusion_batched.min(t);
         }
     }
     out
@@ -265,10 +342,12 @@ impl RenderTiming {
 
 /// Renders `passes` passes of `scene` through each backend on a pool of `threads`
 /// threads, `reps` times (at least once), alternating backends; keeps the fastest.
+#[allow(clippy::too_many_arguments)]
 pub fn time_renders(
     scene: &Scene,
     accels: &[&dyn Accel],
     strategy: Strategy,
+    path_loop: PathLoop,
     passes: u32,
     seed: u64,
     threads: usize,
@@ -277,7 +356,10 @@ pub fn time_renders(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
-    let settings = RenderSettings::new(strategy, Some(passes), seed);
+    let settings = RenderSettings {
+        path_loop,
+        ..RenderSettings::new(strategy, Some(passes), seed)
+    };
     let mut out: Vec<RenderTiming> = accels
         .iter()
         .map(|_| RenderTiming {
@@ -395,8 +477,17 @@ mod tests {
         for r in &cam {
             assert!(it.any(|q| q == r), "camera ray {r:?} was not traced");
         }
-        let timings =
-            time_renders(&scene, &[accel.as_ref()], Strategy::Implicit, 1, 3, 1, 1).unwrap();
+        let timings = time_renders(
+            &scene,
+            &[accel.as_ref()],
+            Strategy::Implicit,
+            PathLoop::default(),
+            1,
+            3,
+            1,
+            1,
+        )
+        .unwrap();
         assert_eq!(timings[0].rays, rec.counts);
         let replays = replay(&[accel.as_ref()], &rec, 1);
         assert_eq!(replays[0].closest_rays, rec.closest.len());

@@ -18,12 +18,13 @@ pub mod record;
 mod report;
 
 use crate::accel::{self, Accel, BackendKind};
-use crate::integrator::Strategy;
+use crate::integrator::{PathLoop, Strategy};
 use crate::scene::{self, Scene};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use measure::{RenderTiming, Replay};
 use memory::MemoryProbe;
+use record::RecordedRays;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -100,8 +101,14 @@ pub struct SceneResult {
     pub recorded: (usize, usize),
     /// Replay of the recorded rays per backend.
     pub replay: Vec<Replay>,
-    /// The render on one thread, per backend.
+    /// The render on one thread, per backend (the wavefront loop, the default).
     pub render_1: Vec<RenderTiming>,
+    /// The scalar loop's render on one thread, per backend.
+    pub render_1_scalar: Vec<RenderTiming>,
+    /// The share of 8-wide packet lanes the recorded render's closest-hit batches fill.
+    pub closest_occupancy: Option<f64>,
+    /// The same for its occlusion batches.
+    pub occlusion_occupancy: Option<f64>,
     /// The render on all threads, per backend.
     pub render_n: Vec<RenderTiming>,
     /// The speed-up a trivially parallel loop got on the same threads (fastest times on
@@ -220,12 +227,24 @@ fn measure_scene(
         rays.occlusion.len()
     );
     eprintln!("bench: {name}: timing replays and renders on 1 and {threads} threads");
-    let time =
-        |t| measure::time_renders(&scene, &refs, args.integrator, args.passes, args.seed, t, 1);
+    let time_loop = |t, path_loop| {
+        measure::time_renders(
+            &scene,
+            &refs,
+            args.integrator,
+            path_loop,
+            args.passes,
+            args.seed,
+            t,
+            1,
+        )
+    };
+    let time = |t| time_loop(t, PathLoop::Wavefront);
     // Replays, renders and the scaling control take turns within each repetition, so a
     // change of outside load between phases cannot skew their ratios.
     let mut replay = measure::replay(&refs, &rays, 1);
     let mut render_1 = time(1)?;
+    let mut render_1_scalar = time_loop(1, PathLoop::Scalar)?;
     let mut control = measure::control_scaling(threads, 1);
     let mut render_n = time(threads)?;
     for _ in 1..args.reps {
@@ -239,6 +258,7 @@ fn measure_scene(
             *x = x.min(y);
         }
         faster(&mut render_1, time(1)?);
+        faster(&mut render_1_scalar, time_loop(1, PathLoop::Scalar)?);
         let (one, many) = measure::control_scaling(threads, 1);
         control = (control.0.min(one), control.1.min(many));
         faster(&mut render_n, time(threads)?);
@@ -251,6 +271,9 @@ fn measure_scene(
         recorded: (rays.closest.len(), rays.occlusion.len()),
         replay,
         render_1,
+        render_1_scalar,
+        closest_occupancy: RecordedRays::lane_occupancy(&rays.closest_batches),
+        occlusion_occupancy: RecordedRays::lane_occupancy(&rays.occlusion_batches),
         render_n,
         control_scaling: measure::control_speedup(threads, control),
     })
@@ -316,6 +339,10 @@ mod tests {
             measure_scene("test scene", scene::bundled_test_scene().scene, &args, 2).unwrap();
         assert_eq!(scene.size, (32, 24));
         assert_eq!(scene.replay.len(), BACKENDS.len());
+        // The wavefront's batches were recorded and replayed as batches.
+        let filled = scene.closest_occupancy.unwrap();
+        assert!(filled > 0.5 && filled <= 1.0, "{filled}");
+        assert!(scene.replay.iter().all(|r| r.batched_mrays() > 0.0));
         let step = measure_scale_step(5_000, &args).unwrap();
         assert!(step.triangles >= 5_000);
         assert!(step.memory.iter().all(|m| m.is_err()));
@@ -331,6 +358,7 @@ mod tests {
         for heading in [
             "### Ray throughput",
             "### Render ray rate",
+            "### The wavefront loop",
             "### Thread scaling",
             "### Scale series",
             "### Targets",

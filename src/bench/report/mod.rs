@@ -116,6 +116,7 @@ impl Report<'_> {
         }
         s += &self.throughput_table();
         s += &self.render_table();
+        s += &self.wavefront_table();
         s += &self.scaling_table();
         s += &self.scale_table();
         s += &self.targets_table();
@@ -213,6 +214,58 @@ impl Report<'_> {
                     "render ÷ raw Embree",
                     "same, by wall time",
                     "render time ÷ Embree's",
+                ],
+                &rows
+            )
+        )
+    }
+
+    fn wavefront_table(&self) -> String {
+        let mut rows = Vec::new();
+        let pct =
+            |o: Option<f64>| o.map_or_else(|| "n/a".into(), |o| format!("{:.0} %", 100.0 * o));
+        for r in self.scenes {
+            for kind in BACKENDS {
+                let k = idx(kind);
+                let (wave, scalar, raw) = (&r.render_1[k], &r.render_1_scalar[k], &r.replay[k]);
+                rows.push(vec![
+                    r.name.clone(),
+                    kind.to_string(),
+                    mb(scalar.mrays()),
+                    mb(wave.mrays()),
+                    format!(
+                        "{:.2}",
+                        wave.time.best().as_secs_f64() / scalar.time.best().as_secs_f64()
+                    ),
+                    mb(raw.mix_mrays()),
+                    mb(raw.batched_mrays()),
+                    format!("{:.2}", scalar.mrays() / raw.mix_mrays()),
+                    format!("{:.2}", wave.mrays() / raw.batched_mrays()),
+                    pct(r.closest_occupancy),
+                    pct(r.occlusion_occupancy),
+                ]);
+            }
+        }
+        format!(
+            "### The wavefront loop against the scalar loop (1 thread)
+
+             Each loop's render against the raw rate of its own queries: the scalar loop's              one at a time, the wavefront's replayed in the batches it asked them in              (camera packets, batches of extension and shadow rays). Occupancy: the share              of 8-wide packet lanes the wavefront's batches fill.
+
+{}
+",
+            table(
+                &[
+                    "scene",
+                    "backend",
+                    "scalar Mray/s",
+                    "wavefront Mray/s",
+                    "wavefront time ÷ scalar",
+                    "raw Mray/s, single rays",
+                    "raw Mray/s, batches",
+                    "scalar ÷ raw single",
+                    "wavefront ÷ raw batches",
+                    "closest lanes filled",
+                    "shadow lanes filled",
                 ],
                 &rows
             )
@@ -361,7 +414,10 @@ mod tests {
             occlusion_rays: 500_000,
             closest: times(100),
             occlusion: times(100),
+            closest_batched: times(80),
+            occlusion_batched: times(20),
         };
+        assert!((raw.batched_mrays() - 10.0).abs() < 1e-9);
         assert!((non_query_ns(&render, &raw) - 100.0).abs() < 1e-6);
     }
 }
