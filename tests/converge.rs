@@ -10,7 +10,7 @@ use pathlight::cli::{Cli, Command};
 use pathlight::converge::analysis::{self, efficiency};
 use pathlight::converge::{self, Config, ConvergeArgs, ReferenceSource, plot::PLOT_SIZE};
 use pathlight::film::{self, Film, Image};
-use pathlight::integrator::{Roulette, Strategy};
+use pathlight::integrator::{PathLoop, Roulette, Strategy};
 use pathlight::render::{self, Control, PassReport, RenderSettings};
 use pathlight::sampler::SamplerKind;
 use std::path::{Path, PathBuf};
@@ -114,13 +114,15 @@ fn configs_on_the_command_line() {
             Config {
                 strategy: Strategy::Mis,
                 sampler: SamplerKind::Sobol,
-                roulette: Roulette::Throughput
+                roulette: Roulette::Throughput,
+                path_loop: PathLoop::Wavefront,
             },
             Config::CHAPTER_EXPLICIT,
             Config {
                 strategy: Strategy::Implicit,
                 sampler: SamplerKind::Sobol,
-                roulette: Roulette::Throughput
+                roulette: Roulette::Throughput,
+                path_loop: PathLoop::Wavefront,
             },
         ]
     );
@@ -144,7 +146,12 @@ fn configs_on_the_command_line() {
         (
             "mis/sobol/chapter/x",
             "mis/sobol/chapter/x",
-            "STRATEGY[/SAMPLER[/ROULETTE]]",
+            "expected wavefront or scalar",
+        ),
+        (
+            "mis/sobol/chapter/scalar/x",
+            "mis/sobol/chapter/scalar/x",
+            "STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]]",
         ),
     ] {
         let e = parse(&["--configs", list]).unwrap_err().to_string();

@@ -1,14 +1,15 @@
 //! What a curve of the study measures: a render configuration, strategy × sampler ×
-//! roulette, written `STRATEGY[/SAMPLER[/ROULETTE]]` on the command line.
+//! roulette × path loop, written `STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]]` on the command
+//! line.
 
-use crate::integrator::{Roulette, Strategy};
+use crate::integrator::{PathLoop, Roulette, Strategy};
 use crate::render::RenderSettings;
 use crate::sampler::SamplerKind;
 use std::fmt;
 use std::str::FromStr;
 
-/// One configuration of the renderer: the three knobs of [`RenderSettings`] besides the
-/// pass count and the seed.
+/// One configuration of the renderer: the four knobs of [`RenderSettings`] the study
+/// compares (the others keep their defaults).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Config {
     /// The light-finding strategy.
@@ -17,6 +18,8 @@ pub struct Config {
     pub sampler: SamplerKind,
     /// How Russian roulette ends paths.
     pub roulette: Roulette,
+    /// The path loop that renders it (the same image in expectation; compared for time).
+    pub path_loop: PathLoop,
 }
 
 impl Config {
@@ -26,6 +29,7 @@ impl Config {
         strategy: Strategy::Implicit,
         sampler: SamplerKind::Independent,
         roulette: Roulette::Chapter,
+        path_loop: PathLoop::Wavefront,
     };
 
     /// The chapter's explicit path tracer: independent samples, roulette 0.8.
@@ -33,6 +37,7 @@ impl Config {
         strategy: Strategy::Explicit,
         sampler: SamplerKind::Independent,
         roulette: Roulette::Chapter,
+        path_loop: PathLoop::Wavefront,
     };
 
     /// `strategy` with the render defaults of [`RenderSettings::new`] for the rest.
@@ -42,6 +47,7 @@ impl Config {
             strategy,
             sampler: defaults.sampler,
             roulette: defaults.roulette,
+            path_loop: defaults.path_loop,
         }
     }
 
@@ -50,30 +56,38 @@ impl Config {
         let mut s = RenderSettings::new(self.strategy, max_passes, seed);
         s.sampler = self.sampler;
         s.roulette = self.roulette;
+        s.path_loop = self.path_loop;
         s
     }
 }
 
-/// `strategy/sampler/roulette`, always all three parts.
+/// `strategy/sampler/roulette`, always those three parts, and `/loop` after them when
+/// the loop is not the default (wavefront).
 impl fmt::Display for Config {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let path_loop = if self.path_loop == PathLoop::default() {
+            String::new()
+        } else {
+            format!("/{}", self.path_loop)
+        };
         // Padding and alignment apply to the whole label (report tables).
         f.pad(&format!(
-            "{}/{}/{}",
+            "{}/{}/{}{path_loop}",
             self.strategy, self.sampler, self.roulette
         ))
     }
 }
 
-/// `STRATEGY[/SAMPLER[/ROULETTE]]`; omitted parts take the render defaults
+/// `STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]]`; omitted parts take the render defaults
 /// ([`Config::new`]). Spaces around the parts are ignored. The error is one line.
 impl FromStr for Config {
     type Err = String;
 
     fn from_str(s: &str) -> Result<Self, String> {
         let parts: Vec<&str> = s.split('/').map(str::trim).collect();
-        let form = "a config is STRATEGY[/SAMPLER[/ROULETTE]], e.g. mis/independent/chapter";
-        if parts.len() > 3 {
+        let form =
+            "a config is STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]], e.g. mis/independent/chapter/scalar";
+        if parts.len() > 4 {
             return Err(format!("too many parts; {form}"));
         }
         let strategy: Strategy = parts[0].parse()?;
@@ -83,6 +97,9 @@ impl FromStr for Config {
         }
         if let Some(p) = parts.get(2) {
             config.roulette = p.parse()?;
+        }
+        if let Some(p) = parts.get(3) {
+            config.path_loop = p.parse()?;
         }
         Ok(config)
     }
@@ -132,6 +149,10 @@ mod tests {
     #[test]
     fn the_label_is_always_all_three_parts_and_parses_back() {
         assert_eq!(parse("mis").unwrap().to_string(), "mis/sobol/throughput");
+        assert_eq!(parse("mis/sobol/throughput/wavefront"), parse("mis"));
+        let scalar = parse("mis/sobol/throughput/scalar").unwrap();
+        assert_eq!(scalar.path_loop, PathLoop::Scalar);
+        assert_eq!(scalar.to_string(), "mis/sobol/throughput/scalar");
         assert_eq!(
             parse("explicit/independent").unwrap().to_string(),
             "explicit/independent/chapter"
@@ -139,12 +160,15 @@ mod tests {
         for s in Strategy::ALL {
             for k in SamplerKind::ALL {
                 for r in Roulette::ALL {
-                    let c = Config {
-                        strategy: s,
-                        sampler: k,
-                        roulette: r,
-                    };
-                    assert_eq!(parse(&c.to_string()), Ok(c));
+                    for path_loop in [PathLoop::Wavefront, PathLoop::Scalar] {
+                        let c = Config {
+                            strategy: s,
+                            sampler: k,
+                            roulette: r,
+                            path_loop,
+                        };
+                        assert_eq!(parse(&c.to_string()), Ok(c));
+                    }
                 }
             }
         }
@@ -162,7 +186,11 @@ mod tests {
             ("mis/halton", "expected sobol or independent"),
             ("mis//chapter", "expected sobol or independent"),
             ("mis/sobol/always", "expected throughput or chapter"),
-            ("mis/sobol/chapter/x", "STRATEGY[/SAMPLER[/ROULETTE]]"),
+            ("mis/sobol/chapter/x", "expected wavefront or scalar"),
+            (
+                "mis/sobol/chapter/scalar/x",
+                "STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]]",
+            ),
             ("MIS", "expected implicit, explicit or mis"),
         ] {
             let e = parse(entry).unwrap_err();

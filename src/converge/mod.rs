@@ -63,9 +63,10 @@ pub struct ConvergeArgs {
     /// estimated RMSE (to reuse it with --reference and --reference-rmse).
     #[arg(long, value_name = "OUT", conflicts_with = "reference")]
     pub save_reference: Option<PathBuf>,
-    /// Configurations to compare, comma-separated, each STRATEGY[/SAMPLER[/ROULETTE]]
-    /// (strategy implicit|explicit|mis, sampler sobol|independent, roulette
-    /// chapter|throughput; omitted parts take the render defaults).
+    /// Configurations to compare, comma-separated, each
+    /// STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]] (strategy implicit|explicit|mis, sampler
+    /// sobol|independent, roulette chapter|throughput, loop wavefront|scalar; omitted
+    /// parts take the render defaults).
     #[arg(long, value_name = "LIST", value_delimiter = ',', default_value = DEFAULT_CONFIGS, value_parser = parse_config)]
     pub configs: Vec<Config>,
     /// Passes of each configuration (N); RMSE is recorded at 1, 2, 4, … and N.
@@ -213,7 +214,7 @@ pub fn run(args: &ConvergeArgs) -> Result<()> {
 pub fn execute(args: &ConvergeArgs) -> Result<Study> {
     let configs = config::dedup(&args.configs);
     if configs.is_empty() {
-        bail!("--configs: give at least one STRATEGY[/SAMPLER[/ROULETTE]]");
+        bail!("--configs: give at least one STRATEGY[/SAMPLER[/ROULETTE[/LOOP]]]");
     }
     if let Some(e) = args.reference_rmse
         && !(e.is_finite() && e >= 0.0)

@@ -247,12 +247,11 @@ impl Report<'_> {
             }
         }
         format!(
-            "### The wavefront loop against the scalar loop (1 thread)
-
-             Each loop's render against the raw rate of its own queries: the scalar loop's              one at a time, the wavefront's replayed in the batches it asked them in              (camera packets, batches of extension and shadow rays). Occupancy: the share              of 8-wide packet lanes the wavefront's batches fill.
-
-{}
-",
+            "### The wavefront loop against the scalar loop (1 thread)\n\n\
+             Each loop's render against the raw rate of its own queries: the scalar loop's \
+             one at a time, the wavefront's replayed in the batches it asked them in \
+             (camera packets, batches of extension and shadow rays). Occupancy: the share \
+             of 8-wide packet lanes the wavefront's batches fill.\n\n{}\n",
             table(
                 &[
                     "scene",
