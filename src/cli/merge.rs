@@ -37,12 +37,17 @@ pub struct MergeArgs {
     pub quiet: bool,
 }
 
-/// Runs `pathlight merge`: checks every header first, then streams the files one at a
-/// time into one film (the memory of one state), then writes.
-pub fn run(args: &MergeArgs) -> Result<()> {
+/// Refuses a merge that would write nothing, before any file is read.
+pub(super) fn check_flags(args: &MergeArgs) -> Result<()> {
     if args.outputs.is_empty() && args.state.is_none() {
         bail!("nothing to write: give -o OUT (an image) and/or --state FILE");
     }
+    Ok(())
+}
+
+/// Runs `pathlight merge` (whose flags [`check_flags`] has checked): checks every header first, then streams the files one at a
+/// time into one film (the memory of one state), then writes.
+pub fn run(args: &MergeArgs) -> Result<()> {
     for o in &args.outputs {
         film::check_output_path(o)?;
     }

@@ -7,6 +7,7 @@ mod denoise_compare;
 mod merge;
 mod outputs;
 mod plan;
+mod progress;
 mod render;
 mod render_args;
 mod resolve;
@@ -99,8 +100,23 @@ pub enum Command {
     DenoiseCompare(DenoiseCompareArgs),
 }
 
+/// The checks of a parsed command line that read no file: for `render` (the default),
+/// every value and combination of flags that its settings and pass plan refuse (see
+/// `resolve.rs`; a resumed render's flags are checked against its state later); for
+/// `merge`, that it writes something. [`run`] makes them first; `tests/docs.rs` makes
+/// them on every command line of the documentation.
+pub fn check(cli: &Cli) -> Result<()> {
+    match &cli.command {
+        None => render::check_flags(&RenderArgs::default()),
+        Some(Command::Render(args)) => render::check_flags(args),
+        Some(Command::Merge(args)) => merge::check_flags(args),
+        Some(_) => Ok(()),
+    }
+}
+
 /// Runs the parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    check(&cli)?;
     match cli
         .command
         .unwrap_or(Command::Render(RenderArgs::default()))

@@ -79,17 +79,15 @@ pub(super) fn write_outputs(
     Ok(written)
 }
 
-/// True when the film's error estimate is at most `goal`; looked at once every error group
+/// True when `--target-error` looks at the film's error estimate: once every error group
 /// holds as many passes as the others (so the estimate has its 3 degrees of freedom) and
-/// at least two passes each. An image with no pixel above the floor (all black) has no
-/// error to wait for: it is reached. A film of one error group has no estimate: never.
-pub(super) fn target_reached(film: &Film, goal: f64) -> bool {
+/// at least two passes each. A film of one error group has no estimate: never. (An image
+/// with no pixel above the floor, all black, has no estimate either, and no error to wait
+/// for: the target is reached.)
+pub(super) fn error_looked_at(film: &Film) -> bool {
     let n = film.passes() as usize;
     let k = film.error_groups().count();
-    film.estimates_error()
-        && n >= 2 * k
-        && n.is_multiple_of(k)
-        && film.error_estimate().is_none_or(|e| e.relative <= goal)
+    film.estimates_error() && n >= 2 * k && n.is_multiple_of(k)
 }
 
 /// The summary line's words for the error estimate `e` of `film`.

@@ -5,11 +5,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
-
-use super::outputs::{DENOISE_HELP, error_summary, target_reached, write_denoised, write_outputs};
+use super::outputs::{DENOISE_HELP, error_looked_at, error_summary, write_denoised, write_outputs};
+use super::progress::{Goals, Progress, Status};
 pub use super::render_args::RenderArgs;
+pub(super) use super::resolve::check_flags;
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
 use super::stats::{
     ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, STATS_VERSION, SceneStats, Seconds,
@@ -19,21 +18,10 @@ use crate::accel;
 use crate::film::{self, Film, StateHeader, StateReader};
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::scene;
+use anyhow::{Context, Result, bail};
 
-/// Runs `pathlight render`.
+/// Runs `pathlight render` (whose flags [`check_flags`] has checked).
 pub fn run(args: &RenderArgs) -> Result<()> {
-    for (flag, v) in [("--time", args.time), ("--state-every", args.state_every)] {
-        if let Some(t) = v
-            && !(t.is_finite() && t > 0.0)
-        {
-            bail!("{flag} must be a positive number of seconds, got {t}");
-        }
-    }
-    if let Some(e) = args.target_error
-        && !(e.is_finite() && e > 0.0)
-    {
-        bail!("--target-error must be a positive relative error (e.g. 0.01 for 1 %), got {e}");
-    }
     if args.denoise && !cfg!(feature = "denoise") {
         bail!("--denoise: {DENOISE_HELP}");
     }
@@ -138,9 +126,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if let Some(p) = &args.stats {
         film::check_writable(p)?;
     }
-    if args.state_every.is_some() && state_path.is_none() {
-        bail!("--state-every needs --state FILE (or --resume STATE)");
-    }
     if let Some(p) = &state_path {
         if args.resume.as_deref() != Some(p.as_path()) && p.exists() {
             bail!(
@@ -222,8 +207,16 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             }
         });
     }
-    let bar = progress_bar(args.quiet, target.as_ref().map(|t| t.end - t.start));
     let budget = args.time.map(Duration::from_secs_f64);
+    let bar = Progress::new(
+        args.quiet,
+        Goals {
+            passes: target.as_ref().map(|t| t.end - t.start),
+            budget,
+            target_error: args.target_error,
+        },
+    );
+    let mut last_error = None;
     let state_every = args.state_every.map(Duration::from_secs_f64);
     let mut last_save = Instant::now();
     let mut write_error: Option<anyhow::Error> = None;
@@ -231,9 +224,24 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut pass_seconds = Vec::new();
     let mut observer = |film: &Film, report: &PassReport| {
         pass_seconds.push(report.pass_time.as_secs_f64());
-        bar.set_position(u64::from(report.passes - start_passes));
-        let mrays = report.rays.total() as f64 / report.pass_time.as_secs_f64().max(1e-9) / 1e6;
-        bar.set_message(format!("{mrays:.1} Mray/s"));
+        // --target-error looks at the estimate every few passes; the bar shows the latest.
+        let mut reached = false;
+        if let Some(goal) = args.target_error
+            && error_looked_at(film)
+        {
+            let e = film.error_estimate().map(|e| e.relative);
+            // A black image has no error to wait for.
+            reached = e.is_none_or(|e| e <= goal);
+            last_error = e.or(last_error);
+        }
+        bar.update(&Status {
+            passes: report.passes - start_passes,
+            elapsed: report.elapsed,
+            error: last_error,
+            mrays_per_second: report.rays.total() as f64
+                / report.pass_time.as_secs_f64().max(1e-9)
+                / 1e6,
+        });
         let checkpoint = args.checkpoints.contains(&report.passes);
         if checkpoint {
             let meta = image_metadata(&header, report.passes);
@@ -256,9 +264,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         if interrupted.load(Ordering::SeqCst) || budget.is_some_and(|b| report.elapsed >= b) {
             return Control::Stop;
         }
-        if let Some(goal) = args.target_error
-            && target_reached(film, goal)
-        {
+        if reached {
             return Control::Stop;
         }
         Control::Continue
@@ -378,23 +384,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         );
     }
     report_dropped(&out.film, args.strict)
-}
-
-fn progress_bar(quiet: bool, passes: Option<u32>) -> ProgressBar {
-    if quiet {
-        return ProgressBar::hidden();
-    }
-    let bar = match passes {
-        Some(n) => ProgressBar::new(u64::from(n)),
-        None => ProgressBar::new_spinner(),
-    };
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} pass {pos}/{len} [{wide_bar}] {elapsed}<{eta} {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 /// `NAME.EXT` → `NAME-N.EXT`.

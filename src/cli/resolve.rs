@@ -13,7 +13,7 @@ use super::plan::{resolve_shard, shard_range};
 use super::render::RenderArgs;
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
-use crate::film::{ErrorGroups, Film, Layer, LayerSet, StateHeader, StateReader};
+use crate::film::{ErrorGroups, Film, Format, Layer, LayerSet, StateHeader, StateReader};
 use crate::integrator::{PathLoop, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
@@ -44,6 +44,38 @@ where
             }
         }
     }
+}
+
+/// Refuses what a render's flags get wrong on their own, before any file is read: a time
+/// or target that is not positive, `--state-every` without a state, an output of no known
+/// format, and (for a render that is not resumed, whose settings come from its flags
+/// alone) every combination that [`choose`] and [`plan`] refuse. A resumed render's flags
+/// are checked against its state when the state is read.
+pub(super) fn check_flags(args: &RenderArgs) -> Result<()> {
+    for (flag, v) in [("--time", args.time), ("--state-every", args.state_every)] {
+        if let Some(t) = v
+            && !(t.is_finite() && t > 0.0)
+        {
+            bail!("{flag} must be a positive number of seconds, got {t}");
+        }
+    }
+    if let Some(e) = args.target_error
+        && !(e.is_finite() && e > 0.0)
+    {
+        bail!("--target-error must be a positive relative error (e.g. 0.01 for 1 %), got {e}");
+    }
+    if args.state_every.is_some() && args.state.is_none() && args.resume.is_none() {
+        bail!("--state-every needs --state FILE (or --resume STATE)");
+    }
+    for o in &args.outputs {
+        Format::from_path(o)?;
+    }
+    if args.resume.is_none() {
+        let chosen = choose(args, None)?;
+        let surface = chosen.layers.needs_surface() || args.denoise;
+        plan(args, None, 1, 1, surface, chosen.error_groups)?;
+    }
+    Ok(())
 }
 
 /// What the state header says about the backend: its name and, for Embree, what may
