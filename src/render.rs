@@ -1,11 +1,12 @@
 //! Progressive rendering: passes are the outer loop (so a checkpoint holds an exact pass
-//! count), pixels of a pass are spread over rayon's threads by rows, with no locks on the
-//! hot path.
+//! count), the rows of a pass are spread over rayon's threads, and each row is traced by
+//! the wavefront loop or the scalar one ([`PathLoop`]), with no locks on the hot path.
 //!
-//! Every pixel sample draws from its own [`Sampler`] keyed by (seed, pixel, pass)
-//! and a pass is added to the f64 film in a fixed order, so the image is bit-identical for
-//! any thread count. What to do after a pass — write a checkpoint, stop on a time budget
-//! or Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
+//! Every pixel sample draws from its own [`Sampler`] keyed by (seed, pixel, pass), and
+//! the film sums samples as exact fixed-point integers, so the image is bit-identical for
+//! any thread count, and for any split of the passes over processes, merged or resumed.
+//! What to do after a pass — write a checkpoint, stop on a time budget, a target error or
+//! Ctrl-C, update a progress bar — is the caller's, through [`PassObserver`].
 #![forbid(unsafe_code)]
 
 use crate::accel::{Accel, COHERENT_BATCH};

@@ -58,7 +58,7 @@ fn rmse_c(img: &Image) -> f64 {
 
 /// RMSE against the reference after clamping each pixel's channels at ten times the
 /// reference's: a firefly then adds at most (9·ref)² to its pixel instead of dominating
-/// the image (the README's table has explicit@16 at 0.357 against implicit@32's 0.160
+/// the image (the table in docs/sampling-and-efficiency.md has explicit@16 at 0.357 against implicit@32's 0.160
 /// because of one sample of ~1100).
 fn robust_rmse(img: &Image) -> f64 {
     let (r, _) = reference();
@@ -81,7 +81,8 @@ fn mis_reaches_implicit_at_1024_in_an_eighth_of_the_passes() {
     // Errors decrease with passes, so "reaches it in at most 128 passes" is "its error
     // at 128 is at most implicit's at 1024". Measured at 32×24 (seeds 1–4): MIS@128 /
     // implicit@1024 = 0.58–0.68 (mean 0.64, σ ≈ 0.045 between seeds), i.e. MIS reaches
-    // it in about 1/20 of the passes (the README's 200×150 measurement: ~1/21). The
+    // it in about 1/20 of the passes (docs/sampling-and-efficiency.md's 200×150
+    // measurement: ~1/21). The
     // claim's boundary, 1, is ~8σ away, so the claim itself is asserted; MIS without its
     // light sampling (implicit's error at 128: a ratio of √8 ≈ 2.8) fails.
     let mis: Config = "mis/independent/chapter".parse().unwrap();

@@ -245,7 +245,7 @@ fn malformed_inputs_are_errors() {
 }
 
 /// Wall-clock and process CPU time of one `denoise` call with both guides (device
-/// creation included), best of 3, at the two sizes the README quotes (16x16 shows the
+/// creation included), best of 3, at the two sizes docs/denoising.md quotes (16x16 shows the
 /// fixed cost). CPU time over the thread count is the wall time of an idle machine.
 #[test]
 #[ignore = "timing report, not a check"]

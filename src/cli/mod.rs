@@ -1,5 +1,6 @@
-//! The command line: `render` (the default), `merge`, `check`, `diff`, `bench`, `converge`.
-//! Only this module (and the benchmarks) names a backend, touches files or the terminal.
+//! The command line: `render` (the default), `merge`, `check`, `diff`, `scale-series`,
+//! `bench`, `converge`, `denoise-compare`. Only this module (with `bench` and `converge`)
+//! names a backend, touches files or the terminal.
 #![forbid(unsafe_code)]
 
 mod args;

@@ -135,7 +135,7 @@ pub struct RenderArgs {
     #[arg(long, value_name = "STATE")]
     pub resume: Option<PathBuf>,
     /// Also write what the render did as JSON (scene, settings, per-pass times, rays,
-    /// dropped samples, peak memory, files; schema in the README).
+    /// dropped samples, peak memory, files; the fields: docs/outputs.md).
     #[arg(long, value_name = "FILE.json")]
     pub stats: Option<PathBuf>,
     /// Make the scene's warnings (an albedo above 1, transmission) errors (nothing is

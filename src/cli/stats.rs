@@ -87,7 +87,7 @@ pub struct RayStats {
     pub total: u64,
 }
 
-/// The image's error estimate (see the README's "Per-pixel error").
+/// The image's error estimate (see docs/outputs.md, "The error estimate").
 #[derive(Debug, Serialize)]
 pub struct ErrorStats {
     /// Mean relative standard error (root mean square over the pixels counted).
