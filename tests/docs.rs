@@ -472,10 +472,14 @@ fn the_readme_examples_are_the_help_examples() {
         })
         .collect();
     assert!(from_help.len() >= 5, "help examples: {from_help:?}");
-    assert_eq!(
-        from_readme, from_help,
-        "the README's examples (left) and those of pathlight --help (right) differ"
-    );
+    for i in 0..from_readme.len().max(from_help.len()) {
+        assert_eq!(
+            from_readme.get(i),
+            from_help.get(i),
+            "example {}: the README's (left) and pathlight --help's (right) differ",
+            i + 1
+        );
+    }
     // The render subcommand's help shows the same block.
     let cmd = Cli::command();
     let render_help = cmd
