@@ -90,9 +90,11 @@ pub trait Real:
     fn max(self, o: Self) -> Self;
     /// `f32::min` per lane.
     fn min(self, o: Self) -> Self;
-    /// `f32::clamp` per lane (`lo ≤ hi`, neither NaN).
+    /// `f32::clamp` per lane (`lo ≤ hi`, neither NaN; a NaN stays NaN).
+    #[inline(always)]
     fn clamp(self, lo: Self, hi: Self) -> Self {
-        self.max(lo).min(hi)
+        let x = Self::select(self.lt(lo), lo, self);
+        Self::select(x.gt(hi), hi, x)
     }
     /// Absolute value.
     fn abs(self) -> Self;

@@ -11,6 +11,7 @@
 #![forbid(unsafe_code)]
 
 use super::phong_shadowing::PhongShadowing;
+use crate::lanes::{F8, Real, V3};
 use crate::math::{Vec2, Vec3};
 use std::f32::consts::PI;
 use std::fmt;
@@ -108,13 +109,7 @@ impl Distribution {
                     e / (PI * a2 * c2 * c2)
                 }
             }
-            Microfacet::Ggx => {
-                // α² / (π ((α² − 1) cos² + 1)²), written without the cancellation near
-                // the normal.
-                let a2 = self.width * self.width;
-                let t = a2 * cos * cos + sin2;
-                a2 / (PI * t * t)
-            }
+            Microfacet::Ggx => ggx_d(self.width, cos, sin2),
         }
     }
 
@@ -128,10 +123,7 @@ impl Distribution {
         }
         match self.kind {
             Microfacet::Phong => self.phong.g1(cos, self.width * sin2.sqrt()),
-            Microfacet::Ggx => {
-                let tan2 = sin2 / (cos * cos);
-                2.0 / (1.0 + (1.0 + self.width * self.width * tan2).sqrt())
-            }
+            Microfacet::Ggx => ggx_g1(self.width, cos, sin2),
             Microfacet::Beckmann => {
                 let tan2 = sin2 / (cos * cos);
                 if tan2 == 0.0 {
@@ -161,35 +153,20 @@ impl Distribution {
                 let sin = (tan2 / (1.0 + tan2)).sqrt();
                 Vec3::new(sin * cos_p, sin * sin_p, cos)
             }
-            Microfacet::Ggx => self.sample_visible_ggx(wo, u),
+            Microfacet::Ggx => {
+                let m = ggx_sample_visible(self.width, V3::from(wo), (u.x, u.y));
+                return mirror(V3::from(wo), m).into();
+            }
         };
-        2.0 * wo.dot(m) * m - wo
-    }
-
-    /// Heitz 2018: a GGX normal visible from `wo` (`wo.z > 0`), by sampling the projected
-    /// area of a hemisphere in the stretched configuration.
-    fn sample_visible_ggx(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        let a = self.width;
-        let vh = Vec3::new(a * wo.x, a * wo.y, wo.z).normalize();
-        let len2 = vh.x * vh.x + vh.y * vh.y;
-        let t1 = if len2 > 0.0 {
-            Vec3::new(-vh.y, vh.x, 0.0) / len2.sqrt()
-        } else {
-            Vec3::X
-        };
-        let t2 = vh.cross(t1);
-        let r = u.x.sqrt();
-        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
-        let p1 = r * cos_p;
-        let s = 0.5 * (1.0 + vh.z);
-        let p2 = (1.0 - s) * (1.0 - p1 * p1).max(0.0).sqrt() + s * r * sin_p;
-        let nh = p1 * t1 + p2 * t2 + (1.0 - p1 * p1 - p2 * p2).max(0.0).sqrt() * vh;
-        Vec3::new(a * nh.x, a * nh.y, nh.z.max(0.0)).normalize()
+        mirror(V3::from(wo), V3::from(m)).into()
     }
 
     /// Solid-angle density with which [`Distribution::sample`] returns `wi` for `wo` (both
     /// local unit vectors; `wi` may be below the surface).
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if self.kind == Microfacet::Ggx {
+            return ggx_pdf(self.width, V3::from(wo), V3::from(wi));
+        }
         let Some(h) = (wo + wi).try_normalize() else {
             return 0.0;
         };
@@ -197,22 +174,95 @@ impl Distribution {
         let h = if h.z < 0.0 { -h } else { h };
         let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
         let wo_h = wo.dot(h);
-        match self.kind {
-            Microfacet::Phong | Microfacet::Beckmann => {
-                if wo_h == 0.0 {
-                    return 0.0;
-                }
-                self.d(cos, sin2) * cos / (4.0 * wo_h.abs())
-            }
-            Microfacet::Ggx => {
-                if wo.z <= 0.0 || wo_h <= 0.0 {
-                    return 0.0;
-                }
-                // D_wo(m) = G1(wo) (wo·m) D(m) / wo.z, times the mirror's 1 / (4 wo·m).
-                self.g1(wo.z, wo.x * wo.x + wo.y * wo.y) * self.d(cos, sin2) / (4.0 * wo.z)
-            }
+        // Phong and Beckmann sample D(m) cos θm.
+        if wo_h == 0.0 {
+            return 0.0;
         }
+        self.d(cos, sin2) * cos / (4.0 * wo_h.abs())
     }
+
+    /// The GGX widths of eight lanes' distributions (1 where a lane has none), `None`
+    /// unless all are GGX (the only kind whose lobe runs in lanes; Phong and Beckmann take
+    /// their scalar code lane by lane).
+    pub fn ggx_widths(d: [Option<&Distribution>; 8]) -> Option<F8> {
+        d.iter()
+            .flatten()
+            .all(|d| d.kind == Microfacet::Ggx)
+            .then(|| F8::from_fn(|i| d[i].map_or(1.0, |d| d.width)))
+    }
+}
+
+/// `wo` mirrored about the unit normal `m`: `2 (wo·m) m − wo`, in lanes.
+#[inline(always)]
+pub fn mirror<R: Real>(wo: V3<R>, m: V3<R>) -> V3<R> {
+    m * (R::splat(2.0) * wo.dot(m)) - wo
+}
+
+/// GGX's `D(m) = α² / (π ((α² − 1) cos² + 1)²)` of width `width` at a microfacet normal
+/// `cos`, `sin2` from the normal (0 below it), written without the cancellation near the
+/// normal; in lanes.
+#[inline(always)]
+pub fn ggx_d<R: Real>(width: R, cos: R, sin2: R) -> R {
+    let a2 = width * width;
+    let t = a2 * cos * cos + sin2;
+    R::select(
+        cos.le(R::splat(0.0)),
+        R::splat(0.0),
+        a2 / (R::splat(PI) * t * t),
+    )
+}
+
+/// GGX's Smith `G1 = 2 / (1 + √(1 + α² tan²θ))` of a direction at `cos`, `sin2` from the
+/// normal (0 below it); in lanes.
+#[inline(always)]
+pub fn ggx_g1<R: Real>(width: R, cos: R, sin2: R) -> R {
+    let tan2 = sin2 / (cos * cos);
+    let g = R::splat(2.0) / (R::splat(1.0) + (R::splat(1.0) + width * width * tan2).sqrt());
+    R::select(cos.le(R::splat(0.0)), R::splat(0.0), g)
+}
+
+/// A microfacet normal drawn from the GGX normals visible from the local direction `wo`
+/// (Heitz 2018), from two uniform numbers `u`; in lanes.
+#[inline(always)]
+pub fn ggx_sample_visible<R: Real>(width: R, wo: V3<R>, u: (R, R)) -> V3<R> {
+    let (zero, one) = (R::splat(0.0), R::splat(1.0));
+    let a = width;
+    let vh = V3::new(a * wo.x, a * wo.y, wo.z).normalize();
+    let len2 = vh.x * vh.x + vh.y * vh.y;
+    let t1 = V3::select(
+        len2.gt(zero),
+        V3::new(-vh.y, vh.x, zero) / len2.sqrt(),
+        V3::new(one, zero, zero),
+    );
+    let t2 = vh.cross(t1);
+    let r = u.0.sqrt();
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    let p1 = r * cos_p;
+    let s = R::splat(0.5) * (one + vh.z);
+    let p2 = (one - s) * (one - p1 * p1).max(zero).sqrt() + s * r * sin_p;
+    let nh = t1 * p1 + t2 * p2 + vh * (one - p1 * p1 - p2 * p2).max(zero).sqrt();
+    V3::new(a * nh.x, a * nh.y, nh.z.max(zero)).normalize()
+}
+
+/// The density of [`ggx_sample_visible`] mirrored ([`mirror`]) at `wi`, local unit
+/// directions: `G1(wo) D(m) / (4 wo.z)` with `m` the half vector, 0 where `wo` is below
+/// the surface or faces the half vector's back; in lanes.
+#[inline(always)]
+pub fn ggx_pdf<R: Real>(width: R, wo: V3<R>, wi: V3<R>) -> R {
+    let zero = R::splat(0.0);
+    // The half vector (`Vec3::try_normalize`: none when the sum's length is 0 or not
+    // finite), on the upper side.
+    let sum = wo + wi;
+    let rcp = R::splat(1.0) / sum.length_squared().sqrt();
+    let some = rcp.is_finite() & rcp.gt(zero);
+    let h = sum * rcp;
+    let h = V3::select(h.z.lt(zero), -h, h);
+    let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
+    let wo_h = wo.dot(h);
+    // D_wo(m) = G1(wo) (wo·m) D(m) / wo.z, times the mirror's 1 / (4 wo·m).
+    let pdf = ggx_g1(width, wo.z, wo.x * wo.x + wo.y * wo.y) * ggx_d(width, cos, sin2)
+        / (R::splat(4.0) * wo.z);
+    R::select(some & !(wo.z.le(zero) | wo_h.le(zero)), pdf, zero)
 }
 
 /// Beckmann's Smith `Λ(a) = (erfc(a) e^{a²} · (−1) + 1 / (a √π)) · e^{−a²} / 2` with

@@ -4,11 +4,13 @@
 //! The integrator only talks to [`Brdf`]; [`Material::brdf`] picks the BRDF of a material.
 #![forbid(unsafe_code)]
 
+mod lanes;
 mod microfacet;
 mod phong_shadowing;
 #[cfg(test)]
 mod tests;
 
+pub use lanes::BrdfLanes;
 pub use microfacet::{Distribution, Microfacet};
 
 use crate::lanes::{Basis, Real, V3};
@@ -185,42 +187,21 @@ impl Glossy {
             p_specular: ls / (ld + ls),
         }
     }
-
-    /// The microfacet lobe alone, in the local frame (+Z the normal).
-    fn specular(&self, wo: Vec3, wi: Vec3) -> Vec3 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return Vec3::ZERO;
-        }
-        let h = (wo + wi).normalize();
-        let d = self.distribution.d(h.z, h.x * h.x + h.y * h.y);
-        let g = self.distribution.g1(wo.z, wo.x * wo.x + wo.y * wo.y)
-            * self.distribution.g1(wi.z, wi.x * wi.x + wi.y * wi.y);
-        let denom = 4.0 * wo.z * wi.z;
-        if denom == 0.0 {
-            return Vec3::ZERO;
-        }
-        let f = self.ks + (Vec3::ONE - self.ks) * (1.0 - wi.dot(h).clamp(0.0, 1.0)).powi(5);
-        f * (d * g / denom)
-    }
-
-    /// Density of the microfacet lobe's sampling, local frame.
-    fn specular_pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 {
-            return 0.0;
-        }
-        self.distribution.pdf(wo, wi)
-    }
 }
 
 impl Brdf for Glossy {
     fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Vec3 {
-        let frame = Frame::from_z(n);
-        let diffuse = if n.dot(wi) > 0.0 {
-            self.kd / PI
-        } else {
-            Vec3::ZERO
-        };
-        diffuse + self.specular(frame.to_local(wo), frame.to_local(wi))
+        let d = &self.distribution;
+        glossy_eval(
+            V3::from(self.kd),
+            V3::from(self.ks),
+            |c, s2| d.d(c, s2),
+            |c, s2| d.g1(c, s2),
+            V3::from(n),
+            V3::from(wo),
+            V3::from(wi),
+        )
+        .into()
     }
 
     fn sample(&self, n: Vec3, wo: Vec3, sampler: &mut impl Sampler) -> Vec3 {
@@ -240,11 +221,78 @@ impl Brdf for Glossy {
     }
 
     fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
-        let frame = Frame::from_z(n);
-        let diffuse = n.dot(wi).max(0.0) / PI;
-        let specular = self.specular_pdf(frame.to_local(wo), frame.to_local(wi));
-        (1.0 - self.p_specular) * diffuse + self.p_specular * specular
+        let d = &self.distribution;
+        glossy_pdf(
+            self.p_specular,
+            |wo, wi| d.pdf(wo.into(), wi.into()),
+            V3::from(n),
+            V3::from(wo),
+            V3::from(wi),
+        )
     }
+}
+
+/// [`Glossy`]'s BRDF for a distribution's `d` and `g1` at unit normal `n`, in lanes: the
+/// diffuse lobe plus [`microfacet_reflection`] in `n`'s frame.
+#[inline(always)]
+pub fn glossy_eval<R: Real>(
+    kd: V3<R>,
+    ks: V3<R>,
+    d: impl Fn(R, R) -> R,
+    g1: impl Fn(R, R) -> R,
+    n: V3<R>,
+    wo: V3<R>,
+    wi: V3<R>,
+) -> V3<R> {
+    let frame = Basis::from_z(n);
+    lambertian_eval(kd, n, wi)
+        + microfacet_reflection(ks, d, g1, frame.to_local(wo), frame.to_local(wi))
+}
+
+/// [`Glossy`]'s sampling density: the mixture of the cosine lobe (probability
+/// `1 − p_specular`) and the microfacet lobe of local density `specular_pdf`, in lanes.
+#[inline(always)]
+pub fn glossy_pdf<R: Real>(
+    p_specular: R,
+    specular_pdf: impl Fn(V3<R>, V3<R>) -> R,
+    n: V3<R>,
+    wo: V3<R>,
+    wi: V3<R>,
+) -> R {
+    let frame = Basis::from_z(n);
+    let wo_local = frame.to_local(wo);
+    let specular = R::select(
+        wo_local.z.le(R::splat(0.0)),
+        R::splat(0.0),
+        specular_pdf(wo_local, frame.to_local(wi)),
+    );
+    (R::splat(1.0) - p_specular) * lambertian_pdf(n, wi) + p_specular * specular
+}
+
+/// The microfacet reflection `F D G / (4 cos θo cos θi)` with Schlick's Fresnel of
+/// `F0 = ks`, for a distribution's `d` and `g1` (as [`Distribution::d`] and
+/// [`Distribution::g1`]), local directions (+Z the normal); zero unless both are above the
+/// surface. In lanes.
+#[inline(always)]
+pub fn microfacet_reflection<R: Real>(
+    ks: V3<R>,
+    d: impl Fn(R, R) -> R,
+    g1: impl Fn(R, R) -> R,
+    wo: V3<R>,
+    wi: V3<R>,
+) -> V3<R> {
+    let (zero, one) = (R::splat(0.0), R::splat(1.0));
+    let h = (wo + wi).normalize();
+    let dh = d(h.z, h.x * h.x + h.y * h.y);
+    let g = g1(wo.z, wo.x * wo.x + wo.y * wo.y) * g1(wi.z, wi.x * wi.x + wi.y * wi.y);
+    let denom = R::splat(4.0) * wo.z * wi.z;
+    // Schlick: F0 + (1 − F0)(1 − cos)^5.
+    let c = one - wi.dot(h).clamp(zero, one);
+    let c2 = c * c;
+    let f = ks + (V3::new(one, one, one) - ks) * (c2 * c2 * c);
+    let value = f * (dh * g / denom);
+    let none = wo.z.le(zero) | wi.z.le(zero) | denom.ge(zero) & denom.le(zero);
+    V3::select(none, V3::new(zero, zero, zero), value)
 }
 
 /// The BRDF of a material: Lambertian, or glossy when `Ks > 0`. The default is black

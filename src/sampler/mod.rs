@@ -29,7 +29,7 @@ mod sobol;
 pub use independent::IndependentSampler;
 pub use sobol::SobolSampler;
 
-use crate::lanes::{Bits, F8, Real};
+use crate::lanes::{Bits, F8, M8, Real};
 use crate::math::Vec2;
 use std::fmt;
 use std::str::FromStr;
@@ -52,6 +52,15 @@ pub trait Sampler {
         Self: Sized,
     {
         F8::from_fn(|i| s[i].next_1d())
+    }
+    /// [`Sampler::next_1d`] of the samplers `s[i]` where `mask` is set (the others draw
+    /// nothing; their lanes are 0).
+    #[inline(always)]
+    fn next_1d_x8_where(s: &mut [Self; 8], mask: M8) -> F8
+    where
+        Self: Sized,
+    {
+        F8::from_fn(|i| if mask.get(i) { s[i].next_1d() } else { 0.0 })
     }
     /// [`Sampler::next_2d`] of eight samplers at once, as [`Sampler::next_1d_x8`].
     #[inline(always)]

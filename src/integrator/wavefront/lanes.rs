@@ -1,23 +1,23 @@
 //! The wavefront's stages eight paths at a time: `SampleLight` (MIS) and roulette with
-//! `SampleBRDF` (Lambertian), in [`F8`] lanes.
+//! `SampleBRDF`, in [`F8`] lanes.
 //!
 //! The arithmetic is the scalar loop's own, written once over the lane type: the
 //! sampler's draws ([`Sampler::next_2d_x8`]), the cone sampling of a sphere light
-//! ([`sample_cone`]), the Lambertian BRDF ([`lambertian_eval`], [`lambertian_pdf`],
-//! [`lambertian_sample`]), the power heuristic and the ray-origin offset. Each lane
+//! ([`sample_cone`]), the BRDFs ([`BrdfLanes`]: Lambertian and GGX glossy), the power
+//! heuristic and the ray-origin offset. Each lane
 //! rounds as the scalar operation does, and the decisions (a light sample refused, a
 //! path absorbed) are the scalar loop's comparisons, NaN cases included, so a lane ends
 //! with the bits the scalar loop gives that path. What stays scalar per lane: the light
-//! picked (a table look-up), a glossy lobe's eval and pdf, and the stages the lanes do
-//! not cover (explicit light sampling, glossy `SampleBRDF`), which take the scalar loop's
-//! functions path by path.
+//! picked (a table look-up), and what the lanes do not cover: Phong and Beckmann lobes
+//! (their eval and pdf lane by lane, their `SampleBRDF` path by path) and explicit light
+//! sampling, which take the scalar loop's functions.
 
 use super::super::PathTracer;
 use super::super::path::{SHADOW_RAY_SHRINK, power_heuristic};
 use crate::integrator::Strategy;
 use crate::lanes::{F8, M8, Mask, Real, U8, V3};
 use crate::light::sample_cone;
-use crate::material::{Brdf, SurfaceBrdf, lambertian_eval, lambertian_pdf, lambertian_sample};
+use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::SurfacePoint;
@@ -85,12 +85,17 @@ pub(super) struct ScatterLanes {
     pub pdf_brdf: F8,
 }
 
-/// The eight BRDFs' `(eval · cos, pdf)` for directions `wi`: in lanes where all eight
-/// are Lambertian, else lane by lane through [`Brdf`].
+/// The eight BRDFs' `(eval, pdf)` for directions `wi`: in lanes where [`BrdfLanes`]
+/// takes them (`lanes`), else lane by lane through [`Brdf`].
 #[inline(always)]
-fn eval_pdf(brdf: &[SurfaceBrdf; 8], at: &SurfaceLanes, wi: V3<F8>) -> (V3<F8>, F8) {
-    match diffuse_albedos(brdf) {
-        Some(kd) => (lambertian_eval(kd, at.ns, wi), lambertian_pdf(at.ns, wi)),
+fn eval_pdf(
+    brdf: &[SurfaceBrdf; 8],
+    lanes: Option<&BrdfLanes>,
+    at: &SurfaceLanes,
+    wi: V3<F8>,
+) -> (V3<F8>, F8) {
+    match lanes {
+        Some(b) => b.eval_pdf(at.ns, at.wo, wi),
         None => {
             let f: [Vec3; 8] =
                 std::array::from_fn(|i| brdf[i].eval(at.ns.lane(i), at.wo.lane(i), wi.lane(i)));
@@ -100,27 +105,16 @@ fn eval_pdf(brdf: &[SurfaceBrdf; 8], at: &SurfaceLanes, wi: V3<F8>) -> (V3<F8>, 
     }
 }
 
-/// The albedos of eight Lambertian BRDFs, `None` if any lane is glossy.
-#[inline(always)]
-pub(super) fn diffuse_albedos(brdf: &[SurfaceBrdf; 8]) -> Option<V3<F8>> {
-    let mut kd = [Vec3::ZERO; 8];
-    for (k, b) in kd.iter_mut().zip(brdf) {
-        match b {
-            SurfaceBrdf::Diffuse(l) => *k = l.kd,
-            SurfaceBrdf::Glossy(_) => return None,
-        }
-    }
-    Some(V3::from_fn(|i| kd[i]))
-}
-
 /// `SampleLight` with MIS for eight paths ([`PathTracer::connect_light`] under
-/// [`Strategy::Mis`], in lanes); `None` for the other strategies (the caller takes the
+/// [`Strategy::Mis`], in lanes, the BRDFs `brdf` in `lanes` where they are); `None` for
+/// the other strategies (the caller takes the
 /// scalar stage) and for a scene without lights (no numbers drawn, as in the scalar loop).
 #[inline(always)]
 pub(super) fn connect_light_mis<S: Sampler>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
     brdf: &[SurfaceBrdf; 8],
+    lanes: Option<&BrdfLanes>,
     samplers: &mut [S; 8],
 ) -> Option<LinkLanes> {
     let lights = &t.scene.lights;
@@ -155,7 +149,7 @@ pub(super) fn connect_light_mis<S: Sampler>(
             value: wi,
         });
     }
-    let (f, pdf_brdf) = eval_pdf(brdf, at, wi);
+    let (f, pdf_brdf) = eval_pdf(brdf, lanes, at, wi);
     let f = f * cos;
     let value = f * power_heuristic(pdf_light, pdf_brdf) * radiance / pdf_light;
     let origin = at.spawn_origin(cone.point - at.p);
@@ -168,13 +162,13 @@ pub(super) fn connect_light_mis<S: Sampler>(
     })
 }
 
-/// Russian roulette, then `SampleBRDF` of eight Lambertian surfaces of albedos `kd`
+/// Russian roulette, then `SampleBRDF` of eight surfaces whose BRDFs are `brdf`
 /// ([`PathTracer::scatter`] in lanes), for paths at `bounce` of weights `w`.
 #[inline(always)]
-pub(super) fn scatter_diffuse<S: Sampler>(
+pub(super) fn scatter<S: Sampler>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
-    kd: V3<F8>,
+    brdf: &BrdfLanes,
     bounce: &[u32],
     w: &[Vec3],
     samplers: &mut [S; 8],
@@ -182,12 +176,12 @@ pub(super) fn scatter_diffuse<S: Sampler>(
     let survive = F8::from_fn(|i| t.roulette.survival(bounce[i], t.rr_depth, w[i]));
     let roulette = S::next_1d_x8(samplers).ge(survive);
     let n = at.ns;
-    let in_dir = lambertian_sample(n, S::next_2d_x8(samplers)); // SampleBRDF
+    let in_dir = brdf.sample(n, at.wo, samplers); // SampleBRDF
     let cos = n.dot(in_dir);
     let zero = F8::splat(0.0);
     let below = !roulette & cos.le(zero);
-    let f = lambertian_eval(kd, n, in_dir) * cos; // Kd · EvalScattering
-    let pdf_brdf = lambertian_pdf(n, in_dir); // pdfBrdf
+    let (f, pdf_brdf) = brdf.eval_pdf(n, at.wo, in_dir); // EvalScattering, pdfBrdf
+    let f = f * cos;
     let absorbed = roulette | (!below & pdf_brdf.le(zero));
     ScatterLanes {
         absorbed,

@@ -32,7 +32,7 @@ use super::{PathTracer, RayCounts, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
 use crate::lanes::{LANES, with_widest_isa};
-use crate::material::SurfaceBrdf;
+use crate::material::{BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::SurfacePoint;
@@ -163,9 +163,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         paths.compact();
 
         while paths.len() > 0 {
-            self.sample_lights(&mut paths, &mut shadows);
+            self.shade(&mut paths, &mut shadows, &mut counts);
             self.trace_shadows(&mut shadows, radiance, &mut counts);
-            self.sample_brdfs(&mut paths, &mut counts);
             paths.compact();
             t.accel.intersect_batch(&paths.ray, &mut paths.hit);
             counts.bounce += paths.len() as u64;
@@ -175,83 +174,55 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         counts
     }
 
-    /// `SampleLight` at every path's surface point: the shadow rays to trace. Eight paths
-    /// at a time in lanes ([`lanes::connect_light_mis`]), the rest one by one.
+    /// At every path's surface point, `SampleLight` and its shadow ray, then Russian
+    /// roulette and `SampleBRDF`: the shadow rays to trace and the extension rays of the
+    /// paths that go on. Eight paths at a time in lanes ([`lanes::connect_light_mis`],
+    /// [`lanes::scatter`]), gathered once for both; eight with a Phong or Beckmann lobe
+    /// among them (for `SampleBRDF`), eight under another strategy (for `SampleLight`),
+    /// and the rest, path by path.
     #[inline(always)]
-    fn sample_lights<S: Sampler>(&self, paths: &mut Paths<S>, shadows: &mut Shadows) {
+    fn shade<S: Sampler>(
+        &self,
+        paths: &mut Paths<S>,
+        shadows: &mut Shadows,
+        counts: &mut RayCounts,
+    ) {
         shadows.clear();
         let mut done = 0;
         while done + LANES <= paths.len() {
             let r = done..done + LANES;
             let at = SurfaceLanes::gather(&paths.point[r.clone()], &paths.wo[r.clone()]);
-            let brdf: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
-            let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
-            let Some(links) = lanes::connect_light_mis(self.tracer, &at, brdf, samplers) else {
-                break;
-            };
-            for k in 0..LANES {
-                if links.valid.get(k) {
-                    let i = done + k;
-                    shadows.ray.push(links.shadow(k));
-                    shadows.except.push(links.light_shape.0[k]);
-                    shadows.value.push(paths.w[i] * links.value.lane(k));
-                    shadows.pixel.push(paths.pixel[i]);
+            let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+            let brdf = BrdfLanes::gather(surfaces);
+            let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
+            match lanes::connect_light_mis(self.tracer, &at, surfaces, brdf.as_ref(), samplers) {
+                Some(links) => {
+                    for k in 0..LANES {
+                        if links.valid.get(k) {
+                            let i = done + k;
+                            shadows.ray.push(links.shadow(k));
+                            shadows.except.push(links.light_shape.0[k]);
+                            shadows.value.push(paths.w[i] * links.value.lane(k));
+                            shadows.pixel.push(paths.pixel[i]);
+                        }
+                    }
+                }
+                None => {
+                    for i in r.clone() {
+                        self.connect_one(paths, i, shadows);
+                    }
                 }
             }
-            done += LANES;
-        }
-        for i in done..paths.len() {
-            let link = self.tracer.connect_light(
-                &paths.point[i],
-                paths.wo[i],
-                &paths.brdf[i],
-                &mut paths.sampler[i],
-            );
-            if let Some(link) = link {
-                shadows.ray.push(link.shadow);
-                shadows.except.push(link.light_shape);
-                shadows.value.push(paths.w[i] * link.value);
-                shadows.pixel.push(paths.pixel[i]);
-            }
-        }
-    }
-
-    /// The shadow queries, and the light of the connections that are clear.
-    fn trace_shadows(&self, shadows: &mut Shadows, radiance: &mut [Vec3], counts: &mut RayCounts) {
-        let n = shadows.ray.len();
-        shadows.occluded.resize(n, false);
-        self.tracer
-            .accel
-            .occluded_batch(&shadows.ray, &shadows.except, &mut shadows.occluded);
-        counts.shadow += n as u64;
-        for i in 0..n {
-            if !shadows.occluded[i] {
-                radiance[shadows.pixel[i] as usize] += shadows.value[i];
-            }
-        }
-    }
-
-    /// Russian roulette and `SampleBRDF` at every path's surface point: the extension
-    /// rays of the paths that go on. Eight Lambertian paths at a time in lanes
-    /// ([`lanes::scatter_diffuse`]); eight with a glossy one among them, and the rest,
-    /// one by one.
-    #[inline(always)]
-    fn sample_brdfs<S: Sampler>(&self, paths: &mut Paths<S>, counts: &mut RayCounts) {
-        let mut done = 0;
-        while done + LANES <= paths.len() {
-            let r = done..done + LANES;
-            let brdf: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
-            let Some(kd) = lanes::diffuse_albedos(brdf) else {
+            let Some(brdf) = brdf else {
                 for i in r {
                     self.scatter_one(paths, i, counts);
                 }
                 done += LANES;
                 continue;
             };
-            let at = SurfaceLanes::gather(&paths.point[r.clone()], &paths.wo[r.clone()]);
             let (bounce, w) = (&paths.bounce[r.clone()], &paths.w[r.clone()]);
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
-            let sc = lanes::scatter_diffuse(self.tracer, &at, kd, bounce, w, samplers);
+            let sc = lanes::scatter(self.tracer, &at, &brdf, bounce, w, samplers);
             for k in 0..LANES {
                 let i = done + k;
                 if sc.absorbed.get(k) {
@@ -269,7 +240,40 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             done += LANES;
         }
         for i in done..paths.len() {
+            self.connect_one(paths, i, shadows);
             self.scatter_one(paths, i, counts);
+        }
+    }
+
+    /// `SampleLight` for path `i` alone.
+    #[inline(always)]
+    fn connect_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, shadows: &mut Shadows) {
+        let link = self.tracer.connect_light(
+            &paths.point[i],
+            paths.wo[i],
+            &paths.brdf[i],
+            &mut paths.sampler[i],
+        );
+        if let Some(link) = link {
+            shadows.ray.push(link.shadow);
+            shadows.except.push(link.light_shape);
+            shadows.value.push(paths.w[i] * link.value);
+            shadows.pixel.push(paths.pixel[i]);
+        }
+    }
+
+    /// The shadow queries, and the light of the connections that are clear.
+    fn trace_shadows(&self, shadows: &mut Shadows, radiance: &mut [Vec3], counts: &mut RayCounts) {
+        let n = shadows.ray.len();
+        shadows.occluded.resize(n, false);
+        self.tracer
+            .accel
+            .occluded_batch(&shadows.ray, &shadows.except, &mut shadows.occluded);
+        counts.shadow += n as u64;
+        for i in 0..n {
+            if !shadows.occluded[i] {
+                radiance[shadows.pixel[i] as usize] += shadows.value[i];
+            }
         }
     }
 
