@@ -38,6 +38,8 @@ use crate::sampler::Sampler;
 use crate::scene::SurfacePoint;
 use lanes::SurfaceLanes;
 use paths::Paths;
+use std::any::Any;
+use std::cell::RefCell;
 
 /// The shadow rays of one light stage, and what each adds when it is clear.
 #[derive(Default)]
@@ -59,6 +61,39 @@ impl Shadows {
     }
 }
 
+/// The arrays of one batch: its paths and shadow rays.
+struct Scratch<S> {
+    paths: Paths<S>,
+    shadows: Shadows,
+}
+
+thread_local! {
+    /// Each worker thread's arrays, kept from row to row so that a row allocates nothing
+    /// once they have grown (they are emptied first: a batch stays a function of its row
+    /// and pass alone).
+    static SCRATCH: RefCell<Option<Box<dyn Any>>> = const { RefCell::new(None) };
+}
+
+/// Runs `f` on this thread's [`Scratch`] for samplers `S`, emptied (new if the thread
+/// has none for `S`).
+#[inline(always)]
+fn with_scratch<S: 'static, R>(f: impl FnOnce(&mut Scratch<S>) -> R) -> R {
+    let mut scratch = SCRATCH
+        .with(|c| c.borrow_mut().take())
+        .and_then(|b| b.downcast::<Scratch<S>>().ok())
+        .unwrap_or_else(|| {
+            Box::new(Scratch {
+                paths: Paths::with_capacity(0),
+                shadows: Shadows::default(),
+            })
+        });
+    scratch.paths.clear();
+    scratch.shadows.clear();
+    let out = f(&mut scratch);
+    SCRATCH.with(|c| *c.borrow_mut() = Some(scratch));
+    out
+}
+
 /// Renders rows of passes with the wavefront loop over one [`PathTracer`]'s scene,
 /// backend and settings.
 pub struct Wavefront<'t, 'a> {
@@ -77,7 +112,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ///
     /// The stages run compiled for the widest instruction set the lanes use on this
     /// machine ([`with_widest_isa`]); the image is the same bits on any.
-    pub fn render_row<S: Sampler>(
+    pub fn render_row<S: Sampler + 'static>(
         &self,
         y: u32,
         pass: u32,
@@ -93,8 +128,27 @@ impl<'t, 'a> Wavefront<'t, 'a> {
 
     /// [`Self::render_row`], the stages.
     #[inline(always)]
-    fn render_row_stages<S: Sampler>(
+    fn render_row_stages<S: Sampler + 'static>(
         &self,
+        y: u32,
+        pass: u32,
+        seed: u64,
+        radiance: &mut [Vec3],
+        surfaces: Option<&mut [SurfaceSample]>,
+    ) -> RayCounts {
+        with_scratch(
+            #[inline(always)]
+            |scratch: &mut Scratch<S>| {
+                self.render_row_in(scratch, y, pass, seed, radiance, surfaces)
+            },
+        )
+    }
+
+    /// [`Self::render_row_stages`] in the arrays of `scratch` (empty).
+    #[inline(always)]
+    fn render_row_in<S: Sampler>(
+        &self,
+        scratch: &mut Scratch<S>,
         y: u32,
         pass: u32,
         seed: u64,
@@ -105,8 +159,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let scene = t.scene;
         let mut counts = RayCounts::default();
         let n = radiance.len();
-        let mut paths = Paths::<S>::with_capacity(n);
-        let mut shadows = Shadows::default();
+        let Scratch { paths, shadows } = scratch;
 
         // Camera rays, and their closest hits in coherent packets.
         let camera = scene.camera.raster(scene.width, scene.height);
@@ -163,12 +216,12 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         paths.compact();
 
         while paths.len() > 0 {
-            self.shade(&mut paths, &mut shadows, &mut counts);
-            self.trace_shadows(&mut shadows, radiance, &mut counts);
+            self.shade(paths, shadows, &mut counts);
+            self.trace_shadows(shadows, radiance, &mut counts);
             paths.compact();
             t.accel.intersect_batch(&paths.ray, &mut paths.hit);
             counts.bounce += paths.len() as u64;
-            self.next_surfaces(&mut paths, radiance);
+            self.next_surfaces(paths, radiance);
             paths.compact();
         }
         counts

@@ -87,6 +87,11 @@ impl<S> Paths<S> {
         self.truncate(k);
     }
 
+    /// Removes every path (the arrays keep their memory).
+    pub fn clear(&mut self) {
+        self.truncate(0);
+    }
+
     /// Keeps the first `k` paths.
     fn truncate(&mut self, k: usize) {
         self.pixel.truncate(k);
