@@ -17,7 +17,7 @@
 use super::record::{Batch, RecordedRays};
 use crate::accel::Accel;
 use crate::film::Film;
-use crate::integrator::{PathLoop, RayCounts, Strategy};
+use crate::integrator::{PathLoop, PathTracer, RayCounts, StageTimes, Strategy, Wavefront};
 use crate::math::Ray;
 use crate::render::{self, Control, PassReport, RenderSettings};
 use crate::sampler::{Sampler, SobolSampler};
@@ -401,6 +401,33 @@ pub fn time_renders(
         }
     }
     Ok(out)
+}
+
+/// The wavefront's stages, timed on the calling thread over `passes` passes of every row
+/// of `scene` (the default settings for `strategy`, the Sobol sampler): what each stage
+/// costs per path.
+pub fn stage_profile(
+    scene: &Scene,
+    accel: &dyn Accel,
+    strategy: Strategy,
+    passes: u32,
+    seed: u64,
+) -> StageTimes {
+    let s = RenderSettings::new(strategy, Some(passes), seed);
+    let tracer = PathTracer::new(scene, accel, s.strategy, s.roulette)
+        .with_rr_depth(s.rr_depth)
+        .with_max_depth(s.max_depth)
+        .with_microfacet(s.microfacet);
+    let wavefront = Wavefront::new(&tracer);
+    let mut times = StageTimes::default();
+    let mut row = vec![crate::math::Vec3::ZERO; scene.width as usize];
+    for pass in 0..passes {
+        for y in 0..scene.height {
+            wavefront.render_row_timed::<SobolSampler>(y, pass, seed, &mut row, &mut times);
+        }
+    }
+    black_box(&row);
+    times
 }
 
 /// A fixed amount of pure arithmetic (no memory traffic), for the scaling control.

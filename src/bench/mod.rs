@@ -18,7 +18,7 @@ pub mod record;
 mod report;
 
 use crate::accel::{self, Accel, BackendKind};
-use crate::integrator::{PathLoop, Strategy};
+use crate::integrator::{PathLoop, StageTimes, Strategy};
 use crate::scene::{self, Scene};
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -105,6 +105,8 @@ pub struct SceneResult {
     pub render_1: Vec<RenderTiming>,
     /// The scalar loop's render on one thread, per backend.
     pub render_1_scalar: Vec<RenderTiming>,
+    /// The wavefront's stages on one thread, per backend (the fastest run).
+    pub stages: Vec<StageTimes>,
     /// The share of 8-wide packet lanes the recorded render's closest-hit batches fill.
     pub closest_occupancy: Option<f64>,
     /// The same for its occlusion batches.
@@ -245,6 +247,12 @@ fn measure_scene(
     let mut replay = measure::replay(&refs, &rays, 1);
     let mut render_1 = time(1)?;
     let mut render_1_scalar = time_loop(1, PathLoop::Scalar)?;
+    let profile = || -> Vec<StageTimes> {
+        refs.iter()
+            .map(|a| measure::stage_profile(&scene, *a, args.integrator, args.passes, args.seed))
+            .collect()
+    };
+    let mut stages = profile();
     let mut control = measure::control_scaling(threads, 1);
     let mut render_n = time(threads)?;
     for _ in 1..args.reps {
@@ -259,6 +267,11 @@ fn measure_scene(
         }
         faster(&mut render_1, time(1)?);
         faster(&mut render_1_scalar, time_loop(1, PathLoop::Scalar)?);
+        for (x, y) in stages.iter_mut().zip(profile()) {
+            if y.total_ns() < x.total_ns() {
+                *x = y;
+            }
+        }
         let (one, many) = measure::control_scaling(threads, 1);
         control = (control.0.min(one), control.1.min(many));
         faster(&mut render_n, time(threads)?);
@@ -272,6 +285,7 @@ fn measure_scene(
         replay,
         render_1,
         render_1_scalar,
+        stages,
         closest_occupancy: RecordedRays::lane_occupancy(&rays.closest_batches),
         occlusion_occupancy: RecordedRays::lane_occupancy(&rays.occlusion_batches),
         render_n,
@@ -343,6 +357,11 @@ mod tests {
         let filled = scene.closest_occupancy.unwrap();
         assert!(filled > 0.5 && filled <= 1.0, "{filled}");
         assert!(scene.replay.iter().all(|r| r.batched_mrays() > 0.0));
+        // Every stage ran and was timed.
+        for s in &scene.stages {
+            assert!(s.paths.iter().all(|&p| p > 0), "{s:?}");
+            assert!(s.total_ns() > 0);
+        }
         let step = measure_scale_step(5_000, &args).unwrap();
         assert!(step.triangles >= 5_000);
         assert!(step.memory.iter().all(|m| m.is_err()));
@@ -359,6 +378,7 @@ mod tests {
             "### Ray throughput",
             "### Render ray rate",
             "### The wavefront loop",
+            "### Wavefront stages",
             "### Thread scaling",
             "### Scale series",
             "### Targets",

@@ -17,7 +17,7 @@ mod path;
 mod wavefront;
 
 pub use path::PathTracer;
-pub use wavefront::Wavefront;
+pub use wavefront::{Stage, StageClock, StageTimes, Wavefront};
 
 use crate::camera::RasterCamera;
 use crate::math::Ray;

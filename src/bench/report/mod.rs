@@ -4,6 +4,7 @@ mod targets;
 
 use super::{BACKENDS, BenchArgs, ScaleResult, SceneResult};
 use crate::accel::BackendKind;
+use crate::integrator::Stage;
 use std::fmt::Write;
 use std::time::Duration;
 
@@ -117,6 +118,7 @@ impl Report<'_> {
         s += &self.throughput_table();
         s += &self.render_table();
         s += &self.wavefront_table();
+        s += &self.stage_table();
         s += &self.scaling_table();
         s += &self.scale_table();
         s += &self.targets_table();
@@ -268,6 +270,34 @@ impl Report<'_> {
                 ],
                 &rows
             )
+        )
+    }
+
+    fn stage_table(&self) -> String {
+        let mut rows = Vec::new();
+        for r in self.scenes {
+            for kind in BACKENDS {
+                let st = &r.stages[idx(kind)];
+                let total = st.total_ns().max(1) as f64;
+                let mut row = vec![r.name.clone(), kind.to_string()];
+                for stage in Stage::ALL {
+                    row.push(format!(
+                        "{:.0} ({:.0} %)",
+                        st.ns_per_path(stage),
+                        100.0 * st.ns[stage as usize] as f64 / total
+                    ));
+                }
+                rows.push(row);
+            }
+        }
+        let mut head = vec!["scene", "backend"];
+        head.extend(Stage::ALL.map(Stage::name));
+        format!(
+            "### Wavefront stages (1 thread)\n\n\
+             Nanoseconds per path (or ray) each stage ran over, and its share of the \
+             row's time. Shade is the stage in 8-wide lanes; the query stages are the \
+             backend's.\n\n{}\n",
+            table(&head, &rows)
         )
     }
 

@@ -24,8 +24,11 @@
 //! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
 #![forbid(unsafe_code)]
 
+mod clock;
 mod lanes;
 mod paths;
+
+pub use clock::{Stage, StageClock, StageTimes};
 
 use super::path::{Scatter, visible_surface};
 use super::{PathTracer, RayCounts, camera_sample};
@@ -126,6 +129,26 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         )
     }
 
+    /// [`Self::render_row`] without layers, its stages timed into `times` (for `pathlight
+    /// bench`; the image is the same).
+    pub fn render_row_timed<S: Sampler + 'static>(
+        &self,
+        y: u32,
+        pass: u32,
+        seed: u64,
+        radiance: &mut [Vec3],
+        times: &mut StageTimes,
+    ) -> RayCounts {
+        with_widest_isa(
+            #[inline(always)]
+            || {
+                with_scratch(|scratch: &mut Scratch<S>| {
+                    self.render_row_in(scratch, times, y, pass, seed, radiance, None)
+                })
+            },
+        )
+    }
+
     /// [`Self::render_row`], the stages.
     #[inline(always)]
     fn render_row_stages<S: Sampler + 'static>(
@@ -139,16 +162,18 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         with_scratch(
             #[inline(always)]
             |scratch: &mut Scratch<S>| {
-                self.render_row_in(scratch, y, pass, seed, radiance, surfaces)
+                self.render_row_in(scratch, &mut (), y, pass, seed, radiance, surfaces)
             },
         )
     }
 
     /// [`Self::render_row_stages`] in the arrays of `scratch` (empty).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn render_row_in<S: Sampler>(
         &self,
         scratch: &mut Scratch<S>,
+        clock: &mut impl StageClock,
         y: u32,
         pass: u32,
         seed: u64,
@@ -160,6 +185,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let mut counts = RayCounts::default();
         let n = radiance.len();
         let Scratch { paths, shadows } = scratch;
+        clock.start();
 
         // Camera rays, and their closest hits in coherent packets.
         let camera = scene.camera.raster(scene.width, scene.height);
@@ -187,6 +213,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             t.accel.intersect_coherent(rays, hits);
         }
         counts.primary += n as u64;
+        clock.lap(Stage::Camera, n);
 
         // The first visible surfaces: lights seen directly, the surface layers.
         for i in 0..paths.len() {
@@ -213,16 +240,26 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             paths.wo[i] = -ray.dir.normalize();
             paths.alive[i] = t.max_depth > 0;
         }
+        clock.lap(Stage::FirstSurface, n);
         paths.compact();
+        clock.lap(Stage::Compact, n);
 
         while paths.len() > 0 {
+            let live = paths.len();
             self.shade(paths, shadows, &mut counts);
+            clock.lap(Stage::Shade, live);
             self.trace_shadows(shadows, radiance, &mut counts);
+            clock.lap(Stage::Shadows, shadows.ray.len());
             paths.compact();
+            clock.lap(Stage::Compact, live);
+            let rays = paths.len();
             t.accel.intersect_batch(&paths.ray, &mut paths.hit);
-            counts.bounce += paths.len() as u64;
+            counts.bounce += rays as u64;
+            clock.lap(Stage::Extension, rays);
             self.next_surfaces(paths, radiance);
+            clock.lap(Stage::NextSurface, rays);
             paths.compact();
+            clock.lap(Stage::Compact, rays);
         }
         counts
     }
