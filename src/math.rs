@@ -108,7 +108,9 @@ pub fn offset_ray_origin_lanes<R: Real>(p: V3<R>, n: V3<R>) -> V3<R> {
     const INT_SCALE: f32 = 256.0;
     let bump = |c: R, n: R| -> R {
         // Move the bit pattern by (256 n) ULPs, away from zero for a positive n.
-        let o = (R::splat(INT_SCALE) * n).to_i32_bits();
+        // |256 n| ≤ 256 for a unit normal. (Wächter and Binder truncate; the nearest
+        // integer offsets as robustly and costs one addition.)
+        let o = (R::splat(INT_SCALE) * n).round_small();
         let bits = c.to_bits();
         let moved = R::from_bits(<R::Bits as Bits>::select(
             c.lt(R::splat(0.0)),
@@ -130,8 +132,8 @@ pub fn offset_ray_origin_lanes<R: Real>(p: V3<R>, n: V3<R>) -> V3<R> {
 /// 4e-7), the quarter turn applied by a swap and two sign flips, with no branch.
 #[inline(always)]
 pub fn sin_cos_2pi<R: Real>(u: R) -> (R, R) {
-    // The nearest quarter turn (u ≥ 0, so truncation is a floor).
-    let q = (u * R::splat(4.0) + R::splat(0.5)).to_u32();
+    // The nearest quarter turn.
+    let q = (u * R::splat(4.0)).round_small();
     let t = (u - R::from_small_u32(q) * R::splat(0.25)) * R::splat(std::f32::consts::TAU);
     let t2 = t * t;
     let c = |x: f32| R::splat(x);

@@ -114,10 +114,18 @@ pub trait Real:
     fn to_bits(self) -> Self::Bits;
     /// The float of a bit pattern.
     fn from_bits(b: Self::Bits) -> Self;
-    /// `self as u32` (saturating, NaN to 0).
-    fn to_u32(self) -> Self::Bits;
-    /// `self as i32` (saturating, NaN to 0), as its bit pattern.
-    fn to_i32_bits(self) -> Self::Bits;
+    /// The nearest integer (ties to even) as the bit pattern of an `i32`, for
+    /// `|self| < 2^22`: one float addition of 1.5 · 2^23 (whose ulp is 1) and one integer
+    /// subtraction, cheap in one lane and vectorised in eight, where the saturating
+    /// `as i32` is neither. Other inputs give some other number, the same in every lane
+    /// type.
+    #[inline(always)]
+    fn round_small(self) -> Self::Bits {
+        const MAGIC: f32 = 12_582_912.0;
+        (self + Self::splat(MAGIC))
+            .to_bits()
+            .wrapping_sub(<Self::Bits as Bits>::splat(MAGIC.to_bits()))
+    }
     /// `b as f32` for `b < 2^24` (exact).
     fn from_small_u32(b: Self::Bits) -> Self;
 }
@@ -232,14 +240,7 @@ impl Real for f32 {
     fn from_bits(b: u32) -> Self {
         f32::from_bits(b)
     }
-    #[inline(always)]
-    fn to_u32(self) -> u32 {
-        self as u32
-    }
-    #[inline(always)]
-    fn to_i32_bits(self) -> u32 {
-        self as i32 as u32
-    }
+
     #[inline(always)]
     fn from_small_u32(b: u32) -> Self {
         b as i32 as f32

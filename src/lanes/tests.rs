@@ -78,8 +78,11 @@ fn eight_lanes_round_as_one() {
                 assert_eq!(x.lt(y).get(i), a[i] < b[i]);
                 assert_eq!(x.ge(y).get(i), a[i] >= b[i]);
                 assert_eq!(x.is_finite().get(i), a[i].is_finite());
-                assert_eq!(x.to_u32().0[i], a[i] as u32);
-                assert_eq!(x.to_i32_bits().0[i], a[i] as i32 as u32);
+                assert_eq!(x.round_small().0[i], a[i].round_small());
+                if a[i].abs() < (1 << 22) as f32 {
+                    let nearest = a[i].round_ties_even() as i32 as u32;
+                    assert_eq!(x.round_small().0[i], nearest, "{}", a[i]);
+                }
             }
         }
     }

@@ -228,14 +228,7 @@ impl Real for F8 {
     fn from_bits(b: U8) -> Self {
         F8(from_fn(|i| f32::from_bits(b.0[i])))
     }
-    #[inline(always)]
-    fn to_u32(self) -> U8 {
-        U8(from_fn(|i| self.0[i] as u32))
-    }
-    #[inline(always)]
-    fn to_i32_bits(self) -> U8 {
-        U8(from_fn(|i| self.0[i] as i32 as u32))
-    }
+
     #[inline(always)]
     fn from_small_u32(b: U8) -> Self {
         F8(from_fn(|i| b.0[i] as i32 as f32))
