@@ -129,7 +129,11 @@ pub(super) fn connect_light_mis<S: Sampler>(
         F8::splat(0.0)
     };
     let u = S::next_2d_x8(samplers);
-    let index: [usize; 8] = std::array::from_fn(|i| ((pick.0[i] * n as f32) as usize).min(n - 1));
+    let index: [usize; 8] = if n > 1 {
+        std::array::from_fn(|i| ((pick.0[i] * n as f32) as usize).min(n - 1))
+    } else {
+        [0; 8]
+    };
     let light = |i: usize| &lights[index[i]];
     let center = V3::from_fn(|i| light(i).center);
     let radius = F8::from_fn(|i| light(i).radius);
