@@ -361,12 +361,18 @@ fn same_seed_same_file_other_seed_other_file() {
     );
     // Another backend: the same random numbers, but a last-bit difference in a hit can
     // change a path (a throughput-roulette decision compares the path weight with a
-    // random number), so the images are close, not equal.
-    let d_backend = pathlight::film::rmse(&img("s0.exr"), &img("s2.exr"));
-    let d_seed = pathlight::film::rmse(&img("s0.exr"), &img("s3.exr"));
+    // random number), so the images agree but for the pixels of such paths. Counted in
+    // pixels, not by RMSE, which one such path dominates: on the bundled scene at
+    // 100×75, 4 passes, seeds 1–6, 45 of 45 000 pixels differ between the backends
+    // (0.1 %); with another seed nearly all do.
+    let differ = |a: &str, b: &str| {
+        let d = pathlight::film::diff(&img(a), &img(b)).unwrap();
+        d.differing_pixels as f64 / (d.width * d.height) as f64
+    };
+    let (d_backend, d_seed) = (differ("s0.exr", "s2.exr"), differ("s0.exr", "s3.exr"));
     assert!(
-        d_backend < 1e-2 * d_seed,
-        "same seed, other backend differs: {d_backend} vs {d_seed} for another seed"
+        d_backend < 0.05 && d_seed > 0.5,
+        "same seed, other backend: {d_backend} of the pixels differ, another seed: {d_seed}"
     );
     assert!(d_seed > 0.0);
 }
