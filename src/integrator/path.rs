@@ -25,7 +25,7 @@ use crate::accel::Accel;
 use crate::film::SurfaceSample;
 use crate::lanes::Real;
 use crate::light::{Light, geometry_factor};
-use crate::material::{Brdf, Material, Microfacet};
+use crate::material::{Brdf, Material, Microfacet, SurfaceBrdf};
 use crate::math::{Ray, Vec2, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{Hit, Scene, SphereLight, SurfacePoint};
@@ -44,10 +44,10 @@ pub struct PathTracer<'a> {
     pub(super) rr_depth: u32,
     /// Most scattering events per path (`u32::MAX`: unlimited).
     pub(super) max_depth: u32,
-    /// The normal distribution of glossy materials.
-    pub(super) microfacet: Microfacet,
     /// For every shape, the index of its light in `scene.lights`, if it is one.
     light_of_shape: Vec<Option<u32>>,
+    /// Every material's BRDF under `microfacet`, made once rather than at every hit.
+    brdfs: Vec<SurfaceBrdf>,
 }
 
 impl<'a> PathTracer<'a> {
@@ -69,9 +69,15 @@ impl<'a> PathTracer<'a> {
             roulette,
             rr_depth: super::THROUGHPUT_RR_START,
             max_depth: u32::MAX,
-            microfacet: Microfacet::default(),
             light_of_shape,
+            brdfs: brdfs(scene, Microfacet::default()),
         }
+    }
+
+    /// The BRDF of material `material` (an index into the scene's materials).
+    #[inline]
+    pub(super) fn brdf(&self, material: u32) -> SurfaceBrdf {
+        self.brdfs[material as usize]
     }
 
     /// The same tracer with throughput roulette starting at bounce `rr_depth` (the first
@@ -94,7 +100,7 @@ impl<'a> PathTracer<'a> {
     /// The same tracer with glossy materials using the normal distribution `microfacet`
     /// (GGX by default).
     pub fn with_microfacet(mut self, microfacet: Microfacet) -> Self {
-        self.microfacet = microfacet;
+        self.brdfs = brdfs(self.scene, microfacet);
         self
     }
 
@@ -133,9 +139,9 @@ impl<'a> PathTracer<'a> {
             return Vec3::ZERO;
         };
         let mut p = self.scene.surface(ray, &hit);
-        let mut mat = *self.scene.material_of(hit.geom);
+        let mat = self.scene.material_of(hit.geom);
         if let Some(v) = visible {
-            *v = visible_surface(&mat, &p, ray, hit.t);
+            *v = visible_surface(mat, &p, ray, hit.t);
         }
         if let Some(le) = mat.emission {
             return le;
@@ -149,7 +155,7 @@ impl<'a> PathTracer<'a> {
             if bounce >= self.max_depth {
                 break;
             }
-            let brdf = mat.brdf(self.microfacet);
+            let brdf = self.brdf(p.material);
             // Explicit light connection: SampleLight, then its shadow ray.
             if let Some(link) = self.connect_light(&p, wo, &brdf, sampler) {
                 counts.shadow += 1;
@@ -181,7 +187,6 @@ impl<'a> PathTracer<'a> {
                 break;
             }
             p = self.scene.surface(&q, &next_hit);
-            mat = next_mat;
             wo = -q.dir;
             bounce += 1;
         }
@@ -360,6 +365,11 @@ impl<'a> PathTracer<'a> {
             (l.center - from).length_squared() > l.radius * l.radius
         })
     }
+}
+
+/// The BRDF of every material of `scene`, glossy lobes shaped by `microfacet`.
+fn brdfs(scene: &Scene, microfacet: Microfacet) -> Vec<SurfaceBrdf> {
+    scene.materials.iter().map(|m| m.brdf(microfacet)).collect()
 }
 
 /// The first visible surface as the film's surface layers record it (pbrt's

@@ -235,8 +235,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 paths.alive[i] = false;
                 continue;
             }
+            paths.brdf[i] = t.brdf(p.material);
             paths.point[i] = p;
-            paths.brdf[i] = mat.brdf(t.microfacet);
             paths.wo[i] = -ray.dir.normalize();
             paths.alive[i] = t.max_depth > 0;
         }
@@ -418,7 +418,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             }
             let ray = paths.ray[i];
             paths.point[i] = t.scene.surface(&ray, &hit);
-            paths.brdf[i] = mat.brdf(t.microfacet);
+            paths.brdf[i] = t.brdf(paths.point[i].material);
             paths.wo[i] = -ray.dir;
             paths.bounce[i] += 1;
             // The scattering at this vertex would be event `bounce + 1`.
