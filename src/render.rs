@@ -10,7 +10,7 @@
 #![forbid(unsafe_code)]
 
 use crate::accel::{Accel, COHERENT_BATCH};
-use crate::film::{ERROR_GROUPS_KEY, ErrorGroups, Film, LayerSet, SurfaceSample};
+use crate::film::{AdaptiveRule, ERROR_GROUPS_KEY, ErrorGroups, Film, LayerSet, SurfaceSample};
 use crate::integrator::{
     PathLoop, PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START, Wavefront,
     camera_sample,
@@ -53,6 +53,9 @@ pub struct RenderSettings {
     /// film's layout): one, the default and the best image, or four for an error estimate
     /// (`--error-estimate`, `--target-error`, the variance layer).
     pub error_groups: ErrorGroups,
+    /// Adaptive sampling (`--adaptive`): when pixels stop; `None` renders every pixel in
+    /// every pass. Needs a film of four error groups.
+    pub adaptive: Option<AdaptiveRule>,
 }
 
 impl RenderSettings {
@@ -72,6 +75,7 @@ impl RenderSettings {
             seed,
             layers: LayerSet::NONE,
             error_groups: ErrorGroups::One,
+            adaptive: None,
         }
     }
 
@@ -93,6 +97,9 @@ impl RenderSettings {
         m.insert("loop".into(), self.path_loop.to_string());
         m.insert("layers".into(), self.layers.to_string());
         m.insert(ERROR_GROUPS_KEY.into(), self.error_groups.to_string());
+        if let Some(rule) = &self.adaptive {
+            m.extend(rule.settings().map(|(k, v)| (k.to_string(), v)));
+        }
         m
     }
 }
@@ -108,6 +115,8 @@ pub struct PassReport {
     pub elapsed: Duration,
     /// Rays traced in this pass.
     pub rays: RayCounts,
+    /// Pixels rendered in this pass (all of them but under adaptive sampling).
+    pub active_pixels: usize,
 }
 
 /// Whether to go on after a pass.
@@ -141,6 +150,9 @@ pub struct RenderOutput {
     pub dropped: u64,
     /// Total wall time.
     pub elapsed: Duration,
+    /// Adaptive sampling's decisions in this render: (the pass boundary, pixels still
+    /// active after it).
+    pub rounds: Vec<(u32, usize)>,
 }
 
 /// Renders `scene` through `accel` pass after pass, from `settings.first_pass` until
@@ -181,43 +193,72 @@ pub fn render_into(
         .with_max_depth(settings.max_depth)
         .with_microfacet(settings.microfacet);
     let wavefront = Wavefront::new(&tracer);
-    let mut pass_buf = vec![Vec3::ZERO; w * h];
-    let mut surface_buf = if film.has_surface_layers() {
-        vec![SurfaceSample::MISS; w * h]
-    } else {
-        Vec::new()
-    };
+    let mut work = ActiveRows::of(&film);
+    let mut pass_buf = Vec::new();
+    let mut surface_buf = Vec::new();
     let mut rays = RayCounts::default();
     let mut dropped = 0u64;
+    let mut rounds = Vec::new();
     let start = Instant::now();
     let mut pass = settings.first_pass;
     while settings.max_passes.is_none_or(|m| pass < m) {
+        // Adaptive sampling decides at its boundaries, from the film holding 0..pass (a
+        // shard of a later round starts from a film whose stops were decided for it).
+        if let Some(rule) = &settings.adaptive
+            && rule.is_boundary(pass)
+            && film.pass_set().prefix_end() == Some(pass)
+        {
+            if film.adaptive_stop(rule, pass) > 0 {
+                work = ActiveRows::of(&film);
+            }
+            rounds.push((pass, film.active_count()));
+            if film.active_count() == 0 {
+                break;
+            }
+        }
         let t0 = Instant::now();
-        // A row of first visible surfaces beside each radiance row, when recorded.
-        let surface_rows = surface_buf
-            .chunks_mut(w)
-            .map(Some)
-            .chain(std::iter::repeat_with(|| None));
-        let rows: Vec<(&mut [Vec3], Option<&mut [SurfaceSample]>)> =
-            pass_buf.chunks_mut(w).zip(surface_rows).collect();
+        let n = work.pixels.len();
+        pass_buf.resize(n, Vec3::ZERO);
+        if film.has_surface_layers() {
+            surface_buf.resize(n, SurfaceSample::MISS);
+        }
+        // Each row's slots in the pass buffers, a row of first visible surfaces beside
+        // each radiance row when recorded.
+        let mut radiance_rest = pass_buf.as_mut_slice();
+        let mut surface_rest =
+            Some(surface_buf.as_mut_slice()).filter(|_| film.has_surface_layers());
+        let mut rows = Vec::with_capacity(work.rows.len());
+        for (y, columns) in &work.rows {
+            let (row, rest) = std::mem::take(&mut radiance_rest).split_at_mut(columns.len());
+            radiance_rest = rest;
+            let surfaces = surface_rest.take().map(|s| {
+                let (row, rest) = s.split_at_mut(columns.len());
+                surface_rest = Some(rest);
+                row
+            });
+            rows.push((*y, columns.as_slice(), row, surfaces));
+        }
         let pass_rays = rows
             .into_par_iter()
-            .enumerate()
-            .map(|(y, (row, surfaces))| {
-                let (y, seed) = (y as u32, settings.seed);
+            .map(|(y, columns, row, surfaces)| {
+                let seed = settings.seed;
                 match (settings.path_loop, settings.sampler, groups) {
                     (PathLoop::Wavefront, SamplerKind::Independent, _) => {
-                        wavefront.render_row::<IndependentSampler>(y, pass, seed, row, surfaces)
+                        wavefront
+                            .render_row::<IndependentSampler>(y, columns, pass, seed, row, surfaces)
                     }
                     (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::One) => {
-                        wavefront.render_row::<SobolSampler<1>>(y, pass, seed, row, surfaces)
+                        wavefront
+                            .render_row::<SobolSampler<1>>(y, columns, pass, seed, row, surfaces)
                     }
                     (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::Four) => {
-                        wavefront.render_row::<SobolSampler<4>>(y, pass, seed, row, surfaces)
+                        wavefront
+                            .render_row::<SobolSampler<4>>(y, columns, pass, seed, row, surfaces)
                     }
                     (PathLoop::Scalar, sampler, groups) => {
                         let row = Row {
                             y,
+                            columns,
                             pass,
                             seed,
                             radiance: row,
@@ -241,8 +282,8 @@ pub fn render_into(
                 a += b;
                 a
             });
-        let surfaces = (!surface_buf.is_empty()).then_some(surface_buf.as_slice());
-        let pass_dropped = film.add_pass(pass, &pass_buf, surfaces);
+        let surfaces = film.has_surface_layers().then_some(surface_buf.as_slice());
+        let pass_dropped = film.add_active_pass(pass, &work.pixels, &pass_buf, surfaces);
         pass += 1;
         rays += pass_rays;
         dropped += pass_dropped;
@@ -251,6 +292,7 @@ pub fn render_into(
             pass_time: t0.elapsed(),
             elapsed: start.elapsed(),
             rays: pass_rays,
+            active_pixels: n,
         };
         if observer.pass_done(&film, &report) == Control::Stop {
             break;
@@ -261,6 +303,36 @@ pub fn render_into(
         rays,
         dropped,
         elapsed: start.elapsed(),
+        rounds,
+    }
+}
+
+/// The pixels a pass renders, by row: every pixel, or the film's active ones under
+/// adaptive sampling. Rows without an active pixel are left out, so the threads share
+/// the work that is left.
+struct ActiveRows {
+    /// (film row, its active columns ascending), rows ascending.
+    rows: Vec<(u32, Vec<u32>)>,
+    /// The same pixels as film indices, ascending: the order of the pass buffers.
+    pixels: Vec<u32>,
+}
+
+impl ActiveRows {
+    fn of(film: &Film) -> ActiveRows {
+        let (w, h) = (film.width(), film.height());
+        let mut rows = Vec::with_capacity(h);
+        let mut pixels = Vec::with_capacity(film.active_count());
+        for y in 0..h {
+            let columns: Vec<u32> = (0..w)
+                .filter(|&x| film.is_active(y * w + x))
+                .map(|x| x as u32)
+                .collect();
+            if !columns.is_empty() {
+                pixels.extend(columns.iter().map(|&x| (y * w) as u32 + x));
+                rows.push((y as u32, columns));
+            }
+        }
+        ActiveRows { rows, pixels }
     }
 }
 
@@ -268,17 +340,19 @@ pub fn render_into(
 struct Row<'a> {
     /// Film row (0 = bottom).
     y: u32,
+    /// The columns to render (every one, or the active ones), one slot each below.
+    columns: &'a [u32],
     pass: u32,
     seed: u64,
-    /// One radiance sample per pixel.
+    /// One radiance sample per column.
     radiance: &'a mut [Vec3],
-    /// One first visible surface per pixel, when the film records the surface layers.
+    /// One first visible surface per column, when the film records the surface layers.
     surfaces: Option<&'a mut [SurfaceSample]>,
 }
 
-/// One row of one pass: a jittered camera ray per pixel, one radiance sample each. The
-/// camera rays of each run of [`COHERENT_BATCH`] pixels are traced together (a packet
-/// on Embree); runs start at the row's first pixel, whatever the thread.
+/// One row of one pass: a jittered camera ray per column, one radiance sample each. The
+/// camera rays of each run of [`COHERENT_BATCH`] columns are traced together (a packet
+/// on Embree); runs start at the row's first column, whatever the thread.
 fn render_row<S: Sampler>(
     tracer: &PathTracer<'_>,
     accel: &dyn Accel,
@@ -288,28 +362,29 @@ fn render_row<S: Sampler>(
     let mut rays = RayCounts::default();
     let camera = scene.camera.raster(scene.width, scene.height);
     let mut surfaces = row.surfaces;
+    assert_eq!(row.columns.len(), row.radiance.len(), "a slot per column");
     // Each run fills the first `n` lanes of these before reading them.
     let mut hits = [None; COHERENT_BATCH];
     let mut samplers: [Option<S>; COHERENT_BATCH] = std::array::from_fn(|_| None);
     let mut camera_rays = [Ray::new(Vec3::ZERO, Vec3::Z); COHERENT_BATCH];
-    for (run, outs) in row.radiance.chunks_mut(COHERENT_BATCH).enumerate() {
+    let runs = row.radiance.chunks_mut(COHERENT_BATCH);
+    for (run, (outs, xs)) in runs.zip(row.columns.chunks(COHERENT_BATCH)).enumerate() {
         let x0 = run * COHERENT_BATCH;
         let n = outs.len();
         let lanes = samplers.iter_mut().zip(&mut camera_rays).take(n);
-        for (i, (sampler, ray)) in lanes.enumerate() {
-            let x = (x0 + i) as u32;
+        for ((sampler, ray), &x) in lanes.zip(xs) {
             let (s, r) = camera_sample::<S>(&camera, scene.width, row.seed, x, row.y, row.pass);
             (*sampler, *ray) = (Some(s), r);
         }
         accel.intersect_coherent(&camera_rays[..n], &mut hits[..n]);
         for (i, out) in outs.iter_mut().enumerate() {
-            let x = x0 + i;
+            let slot = x0 + i;
             let sampler = samplers[i]
                 .as_mut()
                 .expect("a sampler per pixel of the run");
             let visible = surfaces.as_deref_mut().map(|s| {
-                s[x] = SurfaceSample::MISS;
-                &mut s[x]
+                s[slot] = SurfaceSample::MISS;
+                &mut s[slot]
             });
             // A non-finite sample is passed on as it is: the film drops and counts it.
             *out = tracer.radiance_from(&camera_rays[i], hits[i], sampler, &mut rays, visible);

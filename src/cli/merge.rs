@@ -102,11 +102,25 @@ pub fn run(args: &MergeArgs) -> Result<()> {
             owner.push((range.clone(), path.clone()));
         }
     }
-    let missing = all.missing(base.total_passes);
+    // An adaptive render is merged round by round: complete up to the end of the last
+    // round its shards are of (or of the passes held, for merged states alone).
+    let adaptive = base.settings.contains_key(film::ADAPTIVE_KEY);
+    let end = if adaptive {
+        let mut end = all.ranges().last().map_or(0, |r| r.end);
+        for path in &args.states {
+            if let Some([_, e]) = StateReader::open(path)?.header().round {
+                end = end.max(e);
+            }
+        }
+        end
+    } else {
+        base.total_passes
+    };
+    let missing = all.missing(end);
     if !missing.ranges().is_empty() && !args.partial {
         bail!(
             "passes {missing} of {} are missing (held: {all}); render them, or merge with --partial",
-            base.total_passes
+            end
         );
     }
     // Pass 2: the data, one file at a time.
@@ -130,6 +144,7 @@ pub fn run(args: &MergeArgs) -> Result<()> {
     if let Some(s) = &args.state {
         let mut header = base.clone();
         header.target = [0, base.total_passes];
+        header.round = None;
         header.outputs = args
             .outputs
             .iter()
@@ -140,7 +155,7 @@ pub fn run(args: &MergeArgs) -> Result<()> {
     if !missing.ranges().is_empty() {
         eprintln!(
             "partial: passes {missing} of {} are missing; the image holds {} passes",
-            base.total_passes,
+            end,
             film.passes()
         );
     }

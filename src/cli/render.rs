@@ -11,7 +11,8 @@ pub use super::render_args::RenderArgs;
 pub(super) use super::resolve::check_flags;
 use super::resolve::{BUNDLED, Chosen, Plan, backend_info, choose, pick, plan, scene_name};
 use super::stats::{
-    ErrorStats, PassStats, RayStats, RenderStats, SCHEMA, STATS_VERSION, SceneStats, Seconds,
+    AdaptiveStats, ErrorStats, PassStats, RayStats, RenderStats, RoundStats, SCHEMA, STATS_VERSION,
+    SceneStats, Seconds,
 };
 use super::{image_metadata, print_notes, report_dropped, scene_warnings};
 use crate::accel;
@@ -43,6 +44,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         seed,
         layers,
         error_groups,
+        adaptive,
     } = choose(args, saved.as_ref())?;
 
     // The scene: the argument, or the one the resumed state names.
@@ -92,6 +94,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         first,
         target,
         total,
+        complete,
+        round,
     } = plan(
         args,
         resumed,
@@ -99,7 +103,19 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         scene.height as usize,
         layers.needs_surface() || args.denoise,
         error_groups,
+        adaptive,
     )?;
+    if let Some(why) = complete {
+        // A round asked of a finished adaptive render: nothing to do, and no error, so a
+        // fixed chain of rounds can run past the end.
+        if !args.quiet {
+            eprintln!(
+                "{}: the adaptive render is complete ({why}); nothing rendered or written",
+                args.resume.as_deref().unwrap_or(Path::new("")).display()
+            );
+        }
+        return Ok(());
+    }
     if args.denoise && !film.has_surface_layers() {
         bail!(
             "--denoise needs the albedo and normal layers, and the resumed state was rendered without them"
@@ -109,10 +125,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let partial = args.passes.is_some() || args.shard.is_some();
     let outputs: Vec<PathBuf> = if !args.outputs.is_empty() {
         args.outputs.clone()
-    } else if let Some(h) = &saved {
-        h.outputs.iter().map(PathBuf::from).collect()
     } else if partial {
         Vec::new()
+    } else if let Some(h) = &saved {
+        h.outputs.iter().map(PathBuf::from).collect()
     } else {
         vec![
             PathBuf::from("pathlight.exr"),
@@ -150,6 +166,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         seed,
         layers,
         error_groups: film.error_groups(),
+        adaptive,
     };
     let mut header = StateHeader {
         format_version: film::STATE_FORMAT_VERSION,
@@ -168,6 +185,8 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         surface_layers: false,
         dropped_pixels: 0,
         first_dropped: None,
+        stopped_pixels: 0,
+        round: round.map(|r| [r.start, r.end]),
         data_blake3: String::new(),
     };
     // A --time-only render's length is what it has rendered when the state is written.
@@ -335,6 +354,22 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 .map(|(x, row, pass)| [x as u64, row as u64, u64::from(pass)]),
             peak_memory_bytes: crate::procstat::status_bytes("VmHWM").ok(),
             error_estimate: error.map(ErrorStats::from),
+            adaptive: adaptive.map(|a| AdaptiveStats {
+                threshold: a.threshold,
+                min_passes: a.min_passes,
+                every: a.every,
+                pixel_passes: out.film.pixel_passes_total(),
+                uniform_pixel_passes: u64::from(passes) * pixels,
+                active_pixels: out.film.active_count(),
+                rounds: out
+                    .rounds
+                    .iter()
+                    .map(|&(pass, active_pixels)| RoundStats {
+                        pass,
+                        active_pixels,
+                    })
+                    .collect(),
+            }),
             outputs: written.iter().map(|o| o.display().to_string()).collect(),
             state: state_path.as_ref().map(|p| p.display().to_string()),
         }

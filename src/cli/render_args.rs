@@ -37,6 +37,16 @@ pub struct RenderArgs {
     /// --error-estimate.
     #[arg(long, value_name = "E", conflicts_with_all = ["passes", "shard"])]
     pub target_error: Option<f64>,
+    /// Adaptive sampling: after a minimum number of passes, and then every 16, the pixels
+    /// whose relative error (pooled over their 3×3 neighbourhood) is at most T stop (0.02:
+    /// 2 %); the render ends when none is left, or at --spp / --time. Implies
+    /// --error-estimate. See docs/adaptive.md.
+    #[arg(long, value_name = "T")]
+    pub adaptive: Option<f64>,
+    /// With --adaptive: the passes every pixel gets before the first stop (rounded up to
+    /// a multiple of 16). Default: Cycles' rule, max(4, ⌈16/T^0.3⌉), so rounded.
+    #[arg(long, value_name = "N", value_parser = positive, requires = "adaptive")]
+    pub adaptive_min: Option<u32>,
     /// Estimate the image's error: deal the passes to 4 interleaved error groups, each its
     /// own Sobol scramble, so that the summary and --stats give the relative error (and
     /// the variance layer can be written). Costs the Sobol sampler some stratification
@@ -124,8 +134,9 @@ pub struct RenderArgs {
     #[arg(long, value_name = "A..B", value_parser = parse_pass_range, requires = "state", conflicts_with_all = ["shard", "resume"])]
     pub passes: Option<Range<u32>>,
     /// Render shard I of K (I from 0) of the --spp passes; `auto` takes I and K from a
-    /// Slurm job array or a Kubernetes Indexed Job. Needs --state.
-    #[arg(long, value_name = "I/K|auto", value_parser = parse_shard, requires = "state", conflicts_with = "resume")]
+    /// Slurm job array or a Kubernetes Indexed Job. Needs --state. Under --adaptive, of
+    /// the round's passes: the first round's, or with --resume the next round's.
+    #[arg(long, value_name = "I/K|auto", value_parser = parse_shard, requires = "state")]
     pub shard: Option<ShardSpec>,
     /// With --shard auto in a Kubernetes Indexed Job: the number of shards.
     #[arg(long, value_name = "K", value_parser = positive, requires = "shard")]
@@ -159,6 +170,8 @@ impl Default for RenderArgs {
             spp: None,
             time: None,
             target_error: None,
+            adaptive: None,
+            adaptive_min: None,
             error_estimate: false,
             layers: None,
             denoise: false,

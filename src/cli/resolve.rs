@@ -13,7 +13,9 @@ use super::plan::{resolve_shard, shard_range};
 use super::render::RenderArgs;
 use crate::accel::embree::Isa;
 use crate::accel::{self, BackendKind};
-use crate::film::{ErrorGroups, Film, Format, Layer, LayerSet, StateHeader, StateReader};
+use crate::film::{
+    AdaptiveRule, ErrorGroups, Film, Format, Layer, LayerSet, StateHeader, StateReader,
+};
 use crate::integrator::{PathLoop, Roulette, Strategy, THROUGHPUT_RR_START};
 use crate::material::Microfacet;
 use crate::sampler::SamplerKind;
@@ -64,6 +66,16 @@ pub(super) fn check_flags(args: &RenderArgs) -> Result<()> {
     {
         bail!("--target-error must be a positive relative error (e.g. 0.01 for 1 %), got {e}");
     }
+    if let Some(t) = args.adaptive
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("--adaptive must be a positive relative error (e.g. 0.02 for 2 %), got {t}");
+    }
+    if args.shard.is_some() && args.resume.is_some() && args.adaptive.is_none() {
+        bail!(
+            "--shard with --resume renders a round of an adaptive render (give the state's --adaptive T); a uniform render's shards start from the scene"
+        );
+    }
     if args.state_every.is_some() && args.state.is_none() && args.resume.is_none() {
         bail!("--state-every needs --state FILE (or --resume STATE)");
     }
@@ -73,7 +85,15 @@ pub(super) fn check_flags(args: &RenderArgs) -> Result<()> {
     if args.resume.is_none() {
         let chosen = choose(args, None)?;
         let surface = chosen.layers.needs_surface() || args.denoise;
-        plan(args, None, 1, 1, surface, chosen.error_groups)?;
+        plan(
+            args,
+            None,
+            1,
+            1,
+            surface,
+            chosen.error_groups,
+            chosen.adaptive,
+        )?;
     }
     Ok(())
 }
@@ -132,12 +152,15 @@ pub(super) struct Chosen {
     pub seed: u64,
     pub layers: LayerSet,
     pub error_groups: ErrorGroups,
+    pub adaptive: Option<AdaptiveRule>,
 }
 
 /// The flag that asks for an error estimate, if any: `--error-estimate`, or what implies
 /// it (`--target-error`, the variance layer).
 fn estimate_asked_by(args: &RenderArgs, layers: LayerSet) -> Option<&'static str> {
-    if args.target_error.is_some() {
+    if args.adaptive.is_some() {
+        Some("--adaptive")
+    } else if args.target_error.is_some() {
         Some("--target-error")
     } else if layers.contains(Layer::Variance) {
         Some("--aov variance")
@@ -258,6 +281,7 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
     let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
     let layers = pick("--aov", args.layers, setting("layers"), || LayerSet::NONE)?;
     let error_groups = choose_error_groups(args, layers, saved)?;
+    let adaptive = choose_adaptive(args, saved)?;
 
     Ok(Chosen {
         strategy,
@@ -272,7 +296,44 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
         seed,
         layers,
         error_groups,
+        adaptive,
     })
+}
+
+/// The adaptive rule of the flags, or the resumed state's (which the flags must match).
+fn choose_adaptive(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<Option<AdaptiveRule>> {
+    let Some(h) = saved else {
+        return Ok(args
+            .adaptive
+            .map(|t| AdaptiveRule::new(t, args.adaptive_min)));
+    };
+    let state = args
+        .resume
+        .as_deref()
+        .map_or_else(|| "the resumed state".into(), |p| p.display().to_string());
+    let rule = AdaptiveRule::from_settings(|k| h.settings.get(k).cloned())
+        .map_err(|e| anyhow::anyhow!("{state}: {e}"))?;
+    match (rule, args.adaptive) {
+        (None, Some(t)) => bail!(
+            "--adaptive {t}: {state} was rendered without adaptive sampling (a resumed render keeps its settings)"
+        ),
+        (Some(r), Some(t)) if t != r.threshold => bail!(
+            "--adaptive {t} differs from the resumed state's {} (a resumed render keeps its settings)",
+            r.threshold
+        ),
+        (Some(r), _)
+            if args.adaptive_min.is_some_and(|m| {
+                AdaptiveRule::new(r.threshold, Some(m)).min_passes != r.min_passes
+            }) =>
+        {
+            bail!(
+                "--adaptive-min {} differs from the resumed state's {} (a resumed render keeps its settings)",
+                args.adaptive_min.unwrap_or_default(),
+                r.min_passes
+            )
+        }
+        (rule, _) => Ok(rule),
+    }
 }
 
 /// Which passes a render covers.
@@ -285,6 +346,11 @@ pub(super) struct Plan {
     pub target: Option<Range<u32>>,
     /// Passes of the whole render.
     pub total: u32,
+    /// Set when a round of an adaptive render is asked for and the render is complete:
+    /// why (nothing is rendered or written).
+    pub complete: Option<String>,
+    /// A shard of an adaptive render: the round it is part of.
+    pub round: Option<Range<u32>>,
 }
 
 /// The pass plan of `args`, continuing `resumed` if given, for a `width × height` film
@@ -296,9 +362,16 @@ pub(super) fn plan(
     height: usize,
     surface: bool,
     groups: ErrorGroups,
+    adaptive: Option<AdaptiveRule>,
 ) -> Result<Plan> {
+    if adaptive.is_some() && args.passes.is_some() {
+        bail!(
+            "--passes splits a uniform render; an adaptive render is split in rounds with --shard (docs/adaptive.md)"
+        );
+    }
     // --time and --target-error end a render without a pass count.
     let open_ended = args.time.is_some() || args.target_error.is_some();
+    let mut round = None;
     // Which passes: (first pass to render, target range, total) — target `None` while a
     // --time-only render has no end.
     let (film, first, target, total) = match resumed {
@@ -344,7 +417,47 @@ pub(super) fn plan(
                     h.total_passes
                 ),
             };
-            (r.into_film()?, end_held, target, total)
+            match (args.shard, adaptive) {
+                (Some(spec), Some(rule)) => {
+                    let path = r.path().to_path_buf();
+                    if !whole {
+                        bail!(
+                            "{}: --shard of the next round needs the merged state of the rounds so far; this is passes {}..{} of {} (merge the round's shards first)",
+                            path.display(),
+                            h.target[0],
+                            h.target[1],
+                            h.total_passes
+                        );
+                    }
+                    let total = target.as_ref().map_or(h.total_passes, |t| t.end);
+                    let mut base = r.into_film()?;
+                    let b = end_held;
+                    if rule.is_boundary(b) {
+                        base.adaptive_stop(&rule, b);
+                    }
+                    if b >= total || base.active_count() == 0 {
+                        return Ok(Plan {
+                            film: base,
+                            first: b,
+                            target: None,
+                            total,
+                            complete: Some(if b >= total {
+                                format!("all {total} passes are rendered")
+                            } else {
+                                format!("no pixel is active after pass {b}")
+                            }),
+                            round: None,
+                        });
+                    }
+                    let end = rule.next_boundary(b).min(total);
+                    let (i, k) = resolve_shard(spec, args.shard_count, |v| std::env::var(v).ok())?;
+                    let part = shard_range(i, k, end - b)?;
+                    let range = b + part.start..b + part.end;
+                    round = Some(b..end);
+                    (base.empty_with_stops(), range.start, Some(range), total)
+                }
+                _ => (r.into_film()?, end_held, target, total),
+            }
         }
         None => {
             let film = Film::with_layout(width, height, surface, groups);
@@ -361,7 +474,12 @@ pub(super) fn plan(
             } else if let Some(spec) = args.shard {
                 let total = args.spp.unwrap_or(DEFAULT_SPP);
                 let (i, k) = resolve_shard(spec, args.shard_count, |v| std::env::var(v).ok())?;
-                let r = shard_range(i, k, total)?;
+                // An adaptive render's first round is its minimum passes.
+                let first_round = adaptive.map_or(total, |a| a.min_passes.min(total));
+                if adaptive.is_some() {
+                    round = Some(0..first_round);
+                }
+                let r = shard_range(i, k, first_round)?;
                 (film, r.start, Some(r), total)
             } else {
                 match (args.spp, args.time) {
@@ -378,5 +496,7 @@ pub(super) fn plan(
         first,
         target,
         total,
+        complete: None,
+        round,
     })
 }

@@ -1,11 +1,11 @@
 //! `render --stats FILE.json`: what a render did, for scripts and farm dashboards.
 //!
-//! Schema `pathlight-render-stats`, version 4 (fields may be added in later versions,
+//! Schema `pathlight-render-stats`, version 5 (fields may be added in later versions,
 //! never renamed or removed):
 //!
 //! | field | meaning |
 //! |---|---|
-//! | `schema`, `version` | `"pathlight-render-stats"`, `4` |
+//! | `schema`, `version` | `"pathlight-render-stats"`, `5` |
 //! | `pathlight_version` | the binary's version |
 //! | `scene` | `path` (or `bundled`), `shapes`, `triangles`, `lights`, `width`, `height` |
 //! | `settings` | the image-changing settings as in a state header (`error_groups` `"1"` or `"4"`: version 4), plus `backend`, `seed`, `threads` |
@@ -18,6 +18,7 @@
 //! | `first_dropped` | `[column, row from the top, pass]` or `null` |
 //! | `peak_memory_bytes` | the process's peak resident set (`VmHWM`), `null` where unknown |
 //! | `error_estimate` | `relative_standard_error`, `pixels` counted, `luminance_floor`; `null` before 2 passes or for a black image (version 2); `mean_variance`, the `variance` layer's mean over pixels and channels (version 3); `null` for a render of one error group, the default since version 4 (`--error-estimate`, `--target-error` and `--aov variance` render four) |
+//! | `adaptive` | `null` without `--adaptive`; else `threshold`, `min_passes`, `every`, `pixel_passes` (the film's passes summed over its pixels), `uniform_pixel_passes` (the same passes at every pixel), `active_pixels` (left at the end), `rounds` (each decision of this run: `pass`, `active_pixels` after it) (version 5) |
 //! | `outputs`, `state` | the files written (layer files included), the state |
 
 use std::collections::BTreeMap;
@@ -46,6 +47,7 @@ pub struct RenderStats {
     pub first_dropped: Option<[u64; 3]>,
     pub peak_memory_bytes: Option<u64>,
     pub error_estimate: Option<ErrorStats>,
+    pub adaptive: Option<AdaptiveStats>,
     pub outputs: Vec<String>,
     pub state: Option<String>,
 }
@@ -87,6 +89,29 @@ pub struct RayStats {
     pub total: u64,
 }
 
+/// What adaptive sampling did (see docs/adaptive.md).
+#[derive(Debug, Serialize)]
+pub struct AdaptiveStats {
+    /// The threshold, the minimum passes and the passes between decisions.
+    pub threshold: f64,
+    pub min_passes: u32,
+    pub every: u32,
+    /// Pixel-passes in the film, and what uniform passes of the same count would hold.
+    pub pixel_passes: u64,
+    pub uniform_pixel_passes: u64,
+    /// Pixels still active.
+    pub active_pixels: usize,
+    /// Each decision of this render: the pass it fell before, the pixels active after it.
+    pub rounds: Vec<RoundStats>,
+}
+
+/// One adaptive decision.
+#[derive(Debug, Serialize)]
+pub struct RoundStats {
+    pub pass: u32,
+    pub active_pixels: usize,
+}
+
 /// The image's error estimate (see docs/outputs.md, "The error estimate").
 #[derive(Debug, Serialize)]
 pub struct ErrorStats {
@@ -114,7 +139,7 @@ impl From<film::ErrorEstimate> for ErrorStats {
 /// The schema name.
 pub const SCHEMA: &str = "pathlight-render-stats";
 /// The schema version.
-pub const STATS_VERSION: u32 = 4;
+pub const STATS_VERSION: u32 = 5;
 
 impl RenderStats {
     /// Writes the stats as JSON to `path`: a temporary file beside it, renamed over it.

@@ -68,7 +68,17 @@ pub struct Film {
     /// `groups` entries; sparse: in a sound render it stays empty).
     pub(super) dropped: BTreeMap<u32, [u32; MAX_ERROR_GROUPS]>,
     pub(super) first_dropped: Option<DroppedAt>,
+    /// Adaptive sampling's per-pixel stops: empty while no pixel has stopped (every
+    /// uniform render), else one entry per pixel (same order), the pass before which the
+    /// pixel stopped ([`ACTIVE`] for a pixel still rendered). A pixel holds the film's
+    /// passes below its stop.
+    pub(super) stops: Vec<u32>,
+    /// How many pixels are active (stop [`ACTIVE`]).
+    pub(super) active: usize,
 }
+
+/// The stop of a pixel that has not stopped.
+pub const ACTIVE: u32 = u32::MAX;
 
 impl Film {
     /// An empty film (all sums zero, no passes) of the image alone, in one error group.
@@ -95,7 +105,19 @@ impl Film {
             passes: PassSet::new(),
             dropped: BTreeMap::new(),
             first_dropped: None,
+            stops: Vec::new(),
+            active: width * height,
         }
+    }
+
+    /// An empty film of this one's size and layout whose pixels have this one's stops: the
+    /// film a shard of an adaptive render's next round renders into.
+    pub fn empty_with_stops(&self) -> Film {
+        let mut film =
+            Film::with_layout(self.width, self.height, self.surface.is_some(), self.groups);
+        film.stops = self.stops.clone();
+        film.active = self.active;
+        film
     }
 
     /// How many error groups the film deals its passes to.
@@ -152,6 +174,160 @@ impl Film {
         self.surface.as_deref()
     }
 
+    /// True while some pixel has stopped (adaptive sampling); a uniform film never has.
+    pub fn has_stops(&self) -> bool {
+        !self.stops.is_empty()
+    }
+
+    /// The pass before which pixel `i` (row-major, film row 0 first) stopped, or
+    /// [`ACTIVE`].
+    pub fn stop(&self, i: usize) -> u32 {
+        self.stops.get(i).copied().unwrap_or(ACTIVE)
+    }
+
+    /// True if pixel `i` is still rendered.
+    pub fn is_active(&self, i: usize) -> bool {
+        self.stop(i) == ACTIVE
+    }
+
+    /// How many pixels are still rendered.
+    pub fn active_count(&self) -> usize {
+        self.active
+    }
+
+    /// Stops each pixel of `pixels` (active ones; others are left as they are) before
+    /// pass `pass`: it holds no pass from `pass` on, and [`Film::add_active_pass`] skips
+    /// it. Returns how many pixels stopped.
+    pub fn stop_pixels(&mut self, pass: u32, pixels: impl IntoIterator<Item = usize>) -> usize {
+        assert!(pass != ACTIVE, "pass {pass} is no stop");
+        let mut n = 0;
+        for i in pixels {
+            if self.stops.is_empty() {
+                self.stops = vec![ACTIVE; self.pixel_count()];
+            }
+            if self.stops[i] == ACTIVE {
+                self.stops[i] = pass;
+                n += 1;
+            }
+        }
+        self.active -= n;
+        n
+    }
+
+    /// The stopped pixels as (pixel, stop), pixels ascending.
+    pub(super) fn stopped_entries(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.stops
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s != ACTIVE)
+            .map(|(i, &s)| (i as u32, s))
+    }
+
+    /// Sets pixel `i`'s stop to `stop` if that is earlier than its own (a merge).
+    pub(super) fn merge_stop(&mut self, i: usize, stop: u32) {
+        if stop == ACTIVE {
+            return;
+        }
+        if self.stops.is_empty() {
+            self.stops = vec![ACTIVE; self.pixel_count()];
+        }
+        if self.stops[i] == ACTIVE {
+            self.active -= 1;
+        }
+        self.stops[i] = self.stops[i].min(stop);
+    }
+
+    /// Passes pixel `i` holds: the film's passes below its stop.
+    pub fn pixel_passes(&self, i: usize) -> u64 {
+        match self.stop(i) {
+            ACTIVE => self.passes.count(),
+            s => self.passes.below(s).count(),
+        }
+    }
+
+    /// Pixel-passes held over the whole film (each pixel's [`Film::pixel_passes`]).
+    pub fn pixel_passes_total(&self) -> u64 {
+        if self.stops.is_empty() {
+            return self.passes.count() * self.pixel_count() as u64;
+        }
+        let mut by_stop: BTreeMap<u32, u64> = BTreeMap::new();
+        for &s in &self.stops {
+            *by_stop.entry(s).or_default() += 1;
+        }
+        by_stop
+            .iter()
+            .map(|(&s, &n)| {
+                let held = if s == ACTIVE {
+                    self.passes.count()
+                } else {
+                    self.passes.below(s).count()
+                };
+                held * n
+            })
+            .sum()
+    }
+
+    /// Adds pass number `pass` to the active pixels only: `pixels` lists them (row-major
+    /// indices, film row 0 first, ascending), `samples` (and `surfaces`, as for
+    /// [`Film::add_pass`]) hold one sample per listed pixel. The stopped pixels are not
+    /// walked. Returns how many samples were dropped.
+    ///
+    /// # Panics
+    /// If `pixels` is not the film's active pixels in ascending order, a slice's length
+    /// differs from `pixels`', or the film already holds pass `pass` (renderer bugs).
+    pub fn add_active_pass(
+        &mut self,
+        pass: u32,
+        pixels: &[u32],
+        samples: &[Vec3],
+        surfaces: Option<&[SurfaceSample]>,
+    ) -> u64 {
+        if self.stops.is_empty() {
+            assert_eq!(pixels.len(), self.pixel_count(), "every pixel is active");
+            return self.add_pass(pass, samples, surfaces);
+        }
+        assert_eq!(pixels.len(), self.active, "the active pixels");
+        assert_eq!(samples.len(), pixels.len(), "a sample per active pixel");
+        assert_eq!(
+            surfaces.is_some(),
+            self.surface.is_some(),
+            "surface samples exactly when the film records them"
+        );
+        assert!(
+            pixels.windows(2).all(|w| w[0] < w[1])
+                && pixels.iter().all(|&i| self.stops[i as usize] == ACTIVE),
+            "active pixels in ascending order"
+        );
+        assert!(
+            self.passes.insert(pass..pass + 1).is_ok(),
+            "pass {pass} added twice"
+        );
+        let k = self.groups.count();
+        let group = pass as usize % k;
+        let mut dropped = 0;
+        for (j, (&i, &v)) in pixels.iter().zip(samples).enumerate() {
+            let i = i as usize;
+            match fixed3(v) {
+                Some(t) => {
+                    add3(&mut self.sums[i * k + group], &t);
+                    if let (Some(layers), Some(s)) = (&mut self.surface, surfaces) {
+                        layers[i].add(&SurfaceSums::terms(&s[j]));
+                    }
+                }
+                None => {
+                    dropped += 1;
+                    self.dropped.entry(i as u32).or_default()[group] += 1;
+                    let at = DroppedAt {
+                        pass,
+                        pixel: i as u32,
+                    };
+                    self.first_dropped = Some(self.first_dropped.map_or(at, |f| f.min(at)));
+                }
+            }
+        }
+        dropped
+    }
+
     /// Adds pass number `pass`: `width * height` samples, row-major, `y = 0` (bottom) first,
     /// with their first visible surfaces when the film records the surface layers.
     ///
@@ -173,6 +349,10 @@ impl Film {
             samples.len(),
             self.pixel_count(),
             "pass size does not match the film"
+        );
+        assert!(
+            self.stops.is_empty(),
+            "a film with stopped pixels adds active ones"
         );
         assert_eq!(
             surfaces.is_some(),
@@ -263,17 +443,27 @@ impl Film {
     }
 
     /// `f(pixel index, samples per error group)` of every pixel, top row first (the order
-    /// of [`Image`]), where a group's samples are its passes less the pixel's dropped ones
-    /// (one entry per group of the film).
+    /// of [`Image`]), where a group's samples are the pixel's passes (those below its stop)
+    /// less its dropped ones (one entry per group of the film).
     pub(super) fn top_row_first<T>(&self, f: impl Fn(usize, &[u64]) -> T) -> Vec<T> {
         let k = self.groups.count();
-        let per_group = self.passes.count_by_group(k);
+        let all = self.passes.count_by_group(k);
+        // The few distinct stops (round boundaries) and their passes per group.
+        let mut by_stop: BTreeMap<u32, [u64; MAX_ERROR_GROUPS]> = BTreeMap::new();
+        for &s in &self.stops {
+            if s != ACTIVE && !by_stop.contains_key(&s) {
+                by_stop.insert(s, self.passes.below(s).count_by_group(k));
+            }
+        }
         let mut out = Vec::with_capacity(self.pixel_count());
         if self.width > 0 {
             for y in (0..self.height).rev() {
                 out.extend((0..self.width).map(|x| {
                     let i = y * self.width + x;
-                    let mut n = per_group;
+                    let mut n = match self.stop(i) {
+                        ACTIVE => all,
+                        s => by_stop[&s],
+                    };
                     if let Some(d) = self.dropped.get(&(i as u32)) {
                         for g in 0..k {
                             n[g] = n[g].saturating_sub(u64::from(d[g]));

@@ -23,7 +23,7 @@ use super::{Film, Image, MAX_ERROR_GROUPS, QUANTUM};
 pub const RELATIVE_ERROR_FLOOR: f64 = 0.01;
 
 /// Rec. 709 luminance weights.
-const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
+pub(super) const LUMINANCE: [f64; 3] = [0.2126, 0.7152, 0.0722];
 
 /// The image's error estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -44,7 +44,7 @@ pub struct ErrorEstimate {
 
 /// `Σ w_g² (m_g − m)² / (1 − Σ w_g²)` of group sums `s` and counts `n` (one entry per
 /// group), or `None` with fewer than two groups holding samples.
-fn variance_of_mean(s: &[f64], n: &[u64]) -> Option<f64> {
+pub(super) fn variance_of_mean(s: &[f64], n: &[u64]) -> Option<f64> {
     let groups = n.iter().filter(|&&n| n > 0).count();
     if groups < 2 {
         return None;

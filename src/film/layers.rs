@@ -28,11 +28,19 @@ pub enum Layer {
     Depth,
     /// Per channel, the estimated variance of the pixel's mean.
     Variance,
+    /// The passes each pixel holds (adaptive sampling's sample-count map).
+    Samples,
 }
 
 impl Layer {
     /// Every layer, in the order files and lists use.
-    pub const ALL: [Layer; 4] = [Layer::Albedo, Layer::Normal, Layer::Depth, Layer::Variance];
+    pub const ALL: [Layer; 5] = [
+        Layer::Albedo,
+        Layer::Normal,
+        Layer::Depth,
+        Layer::Variance,
+        Layer::Samples,
+    ];
 
     /// The name used on the command line, in channel names and in file names.
     pub fn name(self) -> &'static str {
@@ -41,6 +49,7 @@ impl Layer {
             Layer::Normal => "normal",
             Layer::Depth => "depth",
             Layer::Variance => "variance",
+            Layer::Samples => "samples",
         }
     }
 
@@ -50,6 +59,7 @@ impl Layer {
             Layer::Albedo | Layer::Variance => &["R", "G", "B"],
             Layer::Normal => &["X", "Y", "Z"],
             Layer::Depth => &["Z"],
+            Layer::Samples => &["N"],
         }
     }
 
@@ -117,7 +127,9 @@ impl FromStr for LayerSet {
                 .into_iter()
                 .find(|l| l.name() == name)
                 .ok_or_else(|| {
-                    format!("unknown layer '{name}' (expected albedo, normal, depth or variance)")
+                    format!(
+                        "unknown layer '{name}' (expected albedo, normal, depth, variance or samples)"
+                    )
                 })?;
             set = set.with(layer);
         }
@@ -140,6 +152,9 @@ impl Film {
     pub fn layer_image(&self, layer: Layer) -> Option<Image> {
         if layer == Layer::Variance {
             return self.estimates_error().then(|| self.variance_image());
+        }
+        if layer == Layer::Samples {
+            return Some(self.samples_image());
         }
         let surface = self.surface.as_ref()?;
         let data = self.top_row_first(|i, n| {
@@ -190,15 +205,24 @@ pub fn write_layered(
     meta: &BTreeMap<String, String>,
 ) -> Result<Vec<PathBuf>, FilmError> {
     let format = Format::from_path(path)?;
+    let mut written = vec![path.to_path_buf()];
     if format == Format::Exr {
         super::io::write_exr_file(img, layers, path, meta)?;
-        return Ok(vec![path.to_path_buf()]);
+    } else {
+        super::write_image_with(img, path, meta)?;
+        for l in layers
+            .iter()
+            .filter(|l| l.layer != Layer::Samples || format != Format::Png)
+        {
+            let file = tagged_path(path, l.layer.name());
+            super::write_image_with(&for_display(l, format), &file, meta)?;
+            written.push(file);
+        }
     }
-    let mut written = vec![path.to_path_buf()];
-    super::write_image_with(img, path, meta)?;
-    for l in layers {
-        let file = tagged_path(path, l.layer.name());
-        super::write_image_with(&for_display(l, format), &file, meta)?;
+    // The sample counts also as a heat map to look at, beside any output.
+    if let Some(l) = layers.iter().find(|l| l.layer == Layer::Samples) {
+        let file = tagged_path(&path.with_extension("png"), "samples");
+        super::write_image_with(&heat_map(&l.image), &file, meta)?;
         written.push(file);
     }
     Ok(written)
@@ -229,7 +253,30 @@ fn for_display(l: &LayerImage, format: Format) -> Image {
                 *p = p.map(|d| if d.is_finite() { d * scale } else { 0.0 });
             }
         }
-        Layer::Albedo | Layer::Variance => {}
+        Layer::Albedo | Layer::Variance | Layer::Samples => {}
+    }
+    img
+}
+
+/// The samples layer as a heat map for a PNG: the count over the image's largest, through
+/// black, purple, red, yellow and white (sRGB stops, linearised for the PNG writer).
+fn heat_map(counts: &Image) -> Image {
+    const STOPS: [[f32; 3]; 5] = [
+        [0.0, 0.0, 0.0],
+        [0.34, 0.06, 0.43],
+        [0.86, 0.22, 0.23],
+        [0.99, 0.75, 0.15],
+        [1.0, 1.0, 1.0],
+    ];
+    let most = counts.data.iter().map(|p| p[0]).fold(0.0f32, f32::max);
+    let mut img = counts.clone();
+    for p in &mut img.data {
+        let t = if most > 0.0 { p[0] / most } else { 0.0 } * (STOPS.len() - 1) as f32;
+        let i = (t.floor() as usize).min(STOPS.len() - 2);
+        let f = t - i as f32;
+        *p = std::array::from_fn(|c| {
+            super::srgb_to_linear(STOPS[i][c] + f * (STOPS[i + 1][c] - STOPS[i][c]))
+        });
     }
     img
 }

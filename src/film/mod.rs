@@ -19,6 +19,7 @@
 #![forbid(unsafe_code)]
 
 mod accum;
+mod adaptive;
 mod diff;
 mod estimate;
 mod io;
@@ -32,7 +33,11 @@ mod tests;
 
 use std::path::{Path, PathBuf};
 
-pub use accum::{DroppedAt, Film};
+pub use accum::{ACTIVE, DroppedAt, Film};
+pub use adaptive::{
+    ADAPTIVE_EVERY, ADAPTIVE_EVERY_KEY, ADAPTIVE_FLOOR, ADAPTIVE_KEY, ADAPTIVE_MIN_KEY,
+    AdaptiveRule,
+};
 pub use diff::{DEFAULT_DIFF_THRESHOLD, DiffStats, block_means, diff, diff_with_threshold, rmse};
 pub use estimate::{ErrorEstimate, RELATIVE_ERROR_FLOOR};
 pub use io::{

@@ -82,6 +82,26 @@ impl PassSet {
         n
     }
 
+    /// The passes of the set below `end`.
+    pub fn below(&self, end: u32) -> PassSet {
+        let ranges = self
+            .ranges
+            .iter()
+            .filter(|r| r.start < end)
+            .map(|r| r.start..r.end.min(end))
+            .collect();
+        PassSet { ranges }
+    }
+
+    /// `Some(n)` if the set is exactly the passes `0..n` (0 included: the empty set).
+    pub fn prefix_end(&self) -> Option<u32> {
+        match self.ranges.as_slice() {
+            [] => Some(0),
+            [r] if r.start == 0 => Some(r.end),
+            _ => None,
+        }
+    }
+
     /// The passes of `0..total` that are not in the set.
     pub fn missing(&self, total: u32) -> PassSet {
         let mut out = PassSet::new();

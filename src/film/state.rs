@@ -11,11 +11,14 @@
 //! | 48 × K per pixel | r, g, b (`i128`) of each of the K error groups, film row 0 (bottom) first |
 //! | 120 per pixel | only with `surface_layers`: [`SurfaceSums`] (albedo, normal, depth: `i128`; hits: `u64`) |
 //! | 4 + 4 × K per entry | dropped samples: pixel (`u32`), count per error group (K × `u32`), `dropped_pixels` entries |
+//! | 8 per entry | adaptive sampling's stopped pixels: pixel (`u32`), the pass it stopped before (`u32`), `stopped_pixels` entries, pixels ascending |
 //! | 32 | BLAKE3 of every byte before it |
 //!
 //! K, the film's [`ErrorGroups`] (1 or 4), is the header's `error_groups` setting
-//! ([`ERROR_GROUPS_KEY`]). Format 2, the layout before the count was a setting, always
-//! had 4 groups and no such setting; this build reads it as 4 groups and writes format 3.
+//! ([`ERROR_GROUPS_KEY`]). Format 4 added the stopped pixels (a pixel holds the file's
+//! passes below its stop); format 3 is the same layout without them, and format 2, the
+//! layout before the count was a setting, always had 4 groups and no such setting. This
+//! build reads all three and writes format 4.
 //! The header also holds the BLAKE3 of the data (pixels and dropped entries). Files are
 //! written to a temporary file beside the target and renamed over it.
 
@@ -38,9 +41,13 @@ mod tests;
 /// The first bytes of every state file.
 pub const STATE_MAGIC: &[u8; 8] = b"PLSTATE\n";
 /// The layout version this build writes (it also reads [`LEGACY_STATE_FORMAT_VERSION`]).
-pub const STATE_FORMAT_VERSION: u32 = 3;
-/// The previous layout, read as a film of four error groups.
+pub const STATE_FORMAT_VERSION: u32 = 4;
+/// The layout before the stopped pixels (no adaptive sampling), read as it is.
+pub const UNSTOPPED_STATE_FORMAT_VERSION: u32 = 3;
+/// The oldest layout, read as a film of four error groups.
 pub const LEGACY_STATE_FORMAT_VERSION: u32 = 2;
+/// Bytes per entry of the stopped-pixel list.
+pub(super) const STOP_BYTES: u64 = 8;
 /// The settings key of the film's error group count (`"1"` or `"4"`), which the layout
 /// depends on.
 pub const ERROR_GROUPS_KEY: &str = "error_groups";
@@ -95,6 +102,13 @@ pub struct StateHeader {
     pub dropped_pixels: u64,
     /// The first dropped sample, `[pass, pixel]`.
     pub first_dropped: Option<[u32; 2]>,
+    /// Entries in the stopped-pixel list (adaptive sampling; 0 before format 4).
+    #[serde(default)]
+    pub stopped_pixels: u64,
+    /// A shard of an adaptive render's round: the round's passes `[start, end)`, so a
+    /// merge knows the passes it needs (format 4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub round: Option<[u32; 2]>,
     /// BLAKE3 of the data (pixels and dropped list), hex.
     pub data_blake3: String,
 }
@@ -271,6 +285,7 @@ pub fn write_state(film: &Film, header: &StateHeader, path: &Path) -> Result<(),
     header.surface_layers = film.has_surface_layers();
     header.dropped_pixels = film.dropped.len() as u64;
     header.first_dropped = film.first_dropped.map(|d| [d.pass, d.pixel]);
+    header.stopped_pixels = film.stopped_entries().count() as u64;
     header.data_blake3 = {
         let mut h = blake3::Hasher::new();
         write_data(film, &mut h).map_err(io_err)?;
@@ -322,6 +337,16 @@ fn write_data(film: &Film, out: &mut impl Write) -> io::Result<()> {
             out.write_all(&n.to_le_bytes())?;
         }
     }
+    buf.clear();
+    for (pixel, stop) in film.stopped_entries() {
+        buf.extend_from_slice(&pixel.to_le_bytes());
+        buf.extend_from_slice(&stop.to_le_bytes());
+        if buf.len() >= 1 << 16 {
+            out.write_all(&buf)?;
+            buf.clear();
+        }
+    }
+    out.write_all(&buf)?;
     Ok(())
 }
 
@@ -371,6 +396,8 @@ pub(crate) fn test_header(w: usize, h: usize, total: u32) -> StateHeader {
         surface_layers: false,
         dropped_pixels: 0,
         first_dropped: None,
+        stopped_pixels: 0,
+        round: None,
         data_blake3: String::new(),
     }
 }

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 use super::state::{
     ERROR_GROUPS_KEY, LEGACY_STATE_FORMAT_VERSION, MAX_HEADER_BYTES, STATE_FORMAT_VERSION,
-    STATE_MAGIC, SURFACE_BYTES, StateError, StateHeader, TRAILER_BYTES, dropped_bytes, invalid,
-    pixel_bytes,
+    STATE_MAGIC, STOP_BYTES, SURFACE_BYTES, StateError, StateHeader, TRAILER_BYTES,
+    UNSTOPPED_STATE_FORMAT_VERSION, dropped_bytes, invalid, pixel_bytes,
 };
 use super::sums::{GROUP_BYTES, checked_add_groups, read_group_le};
-use super::{DroppedAt, ErrorGroups, Film, MAX_ERROR_GROUPS, PassSet, SurfaceSums};
+use super::{ACTIVE, DroppedAt, ErrorGroups, Film, MAX_ERROR_GROUPS, PassSet, SurfaceSums};
 
 /// An open state file whose header has been read and checked; [`StateReader::add_into`]
 /// streams its data into a film.
@@ -26,8 +26,8 @@ pub struct StateReader {
 }
 
 impl StateReader {
-    /// Opens `path` and reads its header: the magic, the version (3, or 2 read as four
-    /// error groups), a parseable header whose pass ranges and error groups are sound, and
+    /// Opens `path` and reads its header: the magic, the version (4; 3, the same without
+    /// stopped pixels; or 2, read as four error groups), a parseable header whose pass ranges and error groups are sound, and
     /// a file size that matches the header exactly.
     pub fn open(path: &Path) -> Result<StateReader, StateError> {
         let io_err = |source| StateError::Io {
@@ -66,13 +66,13 @@ impl StateReader {
             .ok()
             .and_then(|v| v.get("format_version")?.as_u64());
         if let Some(v) = version
-            && v != u64::from(STATE_FORMAT_VERSION)
-            && v != u64::from(LEGACY_STATE_FORMAT_VERSION)
+            && !(u64::from(LEGACY_STATE_FORMAT_VERSION)..=u64::from(STATE_FORMAT_VERSION))
+                .contains(&v)
         {
             return Err(invalid(
                 path,
                 format!(
-                    "state format version {v}, but this pathlight reads versions {LEGACY_STATE_FORMAT_VERSION} and {STATE_FORMAT_VERSION}"
+                    "state format version {v}, but this pathlight reads versions {LEGACY_STATE_FORMAT_VERSION} to {STATE_FORMAT_VERSION}"
                 ),
             ));
         }
@@ -115,6 +115,17 @@ impl StateReader {
                 ),
             ));
         }
+        if let Some([a, b]) = header.round
+            && !(a < b && b <= header.total_passes)
+        {
+            return Err(invalid(
+                path,
+                format!(
+                    "damaged header: round {a}..{b} of {} passes",
+                    header.total_passes
+                ),
+            ));
+        }
         let pixels = u64::from(header.width) * u64::from(header.height);
         if header.width == 0 || header.height == 0 || pixels > crate::scene::MAX_SCREEN_PIXELS {
             return Err(invalid(
@@ -123,6 +134,21 @@ impl StateReader {
                     "damaged header: resolution {}x{}",
                     header.width, header.height
                 ),
+            ));
+        }
+        if header.stopped_pixels > 0 && header.format_version <= UNSTOPPED_STATE_FORMAT_VERSION {
+            return Err(invalid(
+                path,
+                format!(
+                    "damaged header: a format {} state has no stopped pixels",
+                    header.format_version
+                ),
+            ));
+        }
+        if header.stopped_pixels > pixels {
+            return Err(invalid(
+                path,
+                "damaged header: more stopped-pixel entries than pixels",
             ));
         }
         if header.dropped_pixels > pixels {
@@ -152,6 +178,7 @@ impl StateReader {
                 0
             }
             + header.dropped_pixels * dropped_bytes(groups)
+            + header.stopped_pixels * STOP_BYTES
             + TRAILER_BYTES;
         if meta.len() != expected {
             return Err(invalid(
@@ -215,6 +242,9 @@ impl StateReader {
                 ),
             ));
         }
+        // The passes merged before this file: a pixel this file stops must hold none of
+        // them from its stop on, and the other way round.
+        let before = film.passes.clone();
         for r in self.passes.ranges() {
             if let Err(o) = film.passes.insert(r.clone()) {
                 return Err(invalid(
@@ -339,6 +369,50 @@ impl StateReader {
                     .checked_add(counts[g])
                     .ok_or_else(|| damaged("dropped-sample count overflows"))?;
             }
+        }
+        let mut stops = Vec::with_capacity(self.header.stopped_pixels as usize);
+        for _ in 0..self.header.stopped_pixels {
+            let mut e = [0u8; STOP_BYTES as usize];
+            read(&mut e)?;
+            let pixel = u32::from_le_bytes(e[0..4].try_into().expect("4"));
+            let stop = u32::from_le_bytes(e[4..8].try_into().expect("4"));
+            let ascending = stops.last().is_none_or(|&(p, _)| p < pixel);
+            if pixel as usize >= pixels || !ascending || stop == 0 || stop == ACTIVE {
+                return Err(damaged("a stopped-pixel entry is out of range or order"));
+            }
+            stops.push((pixel, stop));
+        }
+        // Each pixel's passes are those below its stop in every file merged: a file that
+        // holds passes of a pixel from where another stopped it comes from another
+        // schedule.
+        let conflict =
+            |held: &PassSet, from: u32, to: u32| from < to && held.overlap(&(from..to)).is_some();
+        let mut next = stops.iter().peekable();
+        let any_stops = !stops.is_empty() || film.has_stops();
+        for i in (0..pixels).filter(|_| any_stops) {
+            let file_stop = match next.peek() {
+                Some(&&(p, s)) if p as usize == i => {
+                    next.next();
+                    s
+                }
+                _ => ACTIVE,
+            };
+            let film_stop = film.stop(i);
+            if file_stop == film_stop {
+                continue;
+            }
+            if conflict(&before, file_stop, film_stop)
+                || conflict(&self.passes, film_stop, file_stop)
+            {
+                return Err(invalid(
+                    &path,
+                    format!(
+                        "pixel {i} stopped before pass {} in one part and holds passes after it in another: the parts are of different adaptive renders",
+                        file_stop.min(film_stop)
+                    ),
+                ));
+            }
+            film.merge_stop(i, file_stop);
         }
         if let Some([pass, pixel]) = self.header.first_dropped {
             let at = DroppedAt { pass, pixel };

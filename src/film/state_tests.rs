@@ -203,7 +203,7 @@ fn damaged_files_are_refused_with_the_reason() {
     v.extend(&bytes[12 + hlen..]);
     assert!(
         err_of(&put("version", &v))
-            .contains("version 99, but this pathlight reads versions 2 and 3")
+            .contains("version 99, but this pathlight reads versions 2 to 4")
     );
     assert!(err_of(dir.path()).contains("not a regular file"));
 }
@@ -290,4 +290,122 @@ fn sums_beyond_what_the_passes_allow_are_refused() {
         "{}",
         err_of(&path)
     );
+}
+
+/// A 4×3 film of four groups, passes 0..16, then pixels 1 and 6 stopped at 16 and pass 16
+/// added to the others, written as `NAME.plstate`.
+fn written_with_stops(dir: &Path, name: &str) -> (PathBuf, Film) {
+    let mut film = Film::with_layout(4, 3, false, ErrorGroups::Four);
+    for p in 0..16 {
+        film.add_pass(p, &[Vec3::new(0.25, 0.5 * p as f32, 2.0); 12], None);
+    }
+    assert_eq!(film.stop_pixels(16, [1, 6]), 2);
+    let active: Vec<u32> = (0..12).filter(|&i| i != 1 && i != 6).collect();
+    film.add_active_pass(16, &active, &[Vec3::splat(9.0); 10], None);
+    let path = dir.join(format!("{name}.plstate"));
+    write_state(&film, &test_header(4, 3, 32), &path).expect("write");
+    (path, film)
+}
+
+#[test]
+fn stopped_pixels_round_trip_and_format_3_still_loads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, film) = written_with_stops(dir.path(), "stops");
+    let r = StateReader::open(&path).unwrap();
+    assert_eq!(r.header().stopped_pixels, 2);
+    assert_eq!(r.header().format_version, 4);
+    let back = r.into_film().unwrap();
+    assert_eq!(back.stops, film.stops);
+    assert_eq!(back.active_count(), 10);
+    assert_eq!(back.mean(), film.mean());
+    assert_eq!(back.pixel_passes(1), 16);
+    assert_eq!(back.pixel_passes(2), 17);
+    // 48 × 4 bytes per pixel and 8 per stopped pixel.
+    let hlen = u32::from_le_bytes(std::fs::read(&path).unwrap()[8..12].try_into().unwrap());
+    let size = std::fs::metadata(&path).unwrap().len();
+    assert_eq!(size, 12 + u64::from(hlen) + 12 * 192 + 2 * 8 + 32);
+    // A format 3 file (no stopped_pixels field) reads as a film with no stops.
+    let (plain, plain_film) = written_in(dir.path(), ErrorGroups::Four, "plain");
+    let v3 = with_header(&std::fs::read(&plain).unwrap(), |v| {
+        v["format_version"] = 3.into();
+        v.as_object_mut().unwrap().remove("stopped_pixels");
+    });
+    let p3 = dir.path().join("v3.plstate");
+    std::fs::write(&p3, &v3).unwrap();
+    let back3 = StateReader::open(&p3).unwrap().into_film().unwrap();
+    assert!(!back3.has_stops());
+    assert_eq!(back3.sums(), plain_film.sums());
+    // A format 3 file that claims stopped pixels is damaged.
+    let bad = with_header(&std::fs::read(&path).unwrap(), |v| {
+        v["format_version"] = 3.into();
+    });
+    let pbad = dir.path().join("bad3.plstate");
+    std::fs::write(&pbad, &bad).unwrap();
+    assert!(err_of(&pbad).contains("a format 3 state has no stopped pixels"));
+}
+
+#[test]
+fn damaged_or_conflicting_stops_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, _) = written_with_stops(dir.path(), "stops");
+    let bytes = std::fs::read(&path).unwrap();
+    // The stop entries are the 16 bytes before the trailer; rewrite them and fix the data
+    // checksum in the header, so only the entries are wrong.
+    let with_entries = |entries: [[u32; 2]; 2]| {
+        let mut b = bytes.clone();
+        let at = b.len() - 32 - 16;
+        for (k, [p, s]) in entries.iter().enumerate() {
+            b[at + 8 * k..at + 8 * k + 4].copy_from_slice(&p.to_le_bytes());
+            b[at + 8 * k + 4..at + 8 * k + 8].copy_from_slice(&s.to_le_bytes());
+        }
+        let hlen = u32::from_le_bytes(b[8..12].try_into().unwrap()) as usize;
+        let data = blake3::hash(&b[12 + hlen..b.len() - 32])
+            .to_hex()
+            .to_string();
+        with_header(&b, |v| v["data_blake3"] = data.into())
+    };
+    for (name, entries) in [
+        ("order", [[6, 16], [1, 16]]),
+        ("pixel", [[1, 16], [12, 16]]),
+        ("zero", [[1, 0], [6, 16]]),
+    ] {
+        let p = dir.path().join(format!("{name}.plstate"));
+        std::fs::write(&p, with_entries(entries)).unwrap();
+        let e = err_of(&p);
+        assert!(
+            e.contains("a stopped-pixel entry is out of range or order"),
+            "{name}: {e}"
+        );
+    }
+    // More entries than pixels, in the header.
+    let many = with_header(&bytes, |v| v["stopped_pixels"] = 13.into());
+    let p = dir.path().join("many.plstate");
+    std::fs::write(&p, many).unwrap();
+    assert!(err_of(&p).contains("more stopped-pixel entries than pixels"));
+    // A part that holds pass 17 of pixel 1, which the file stopped at 16: refused.
+    let mut other = Film::with_layout(4, 3, false, ErrorGroups::Four);
+    other.add_pass(17, &[Vec3::ONE; 12], None);
+    let e = StateReader::open(&path)
+        .unwrap()
+        .add_into(&mut other)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("pixel 1 stopped before pass 16 in one part and holds passes after it"),
+        "{e}"
+    );
+    // A part of the same schedule (the stops, pass 17 of the active pixels) merges.
+    let mut same = StateReader::open(&path)
+        .unwrap()
+        .into_film()
+        .unwrap()
+        .empty_with_stops();
+    let active: Vec<u32> = (0..12).filter(|&i| i != 1 && i != 6).collect();
+    same.add_active_pass(17, &active, &[Vec3::ONE; 10], None);
+    StateReader::open(&path)
+        .unwrap()
+        .add_into(&mut same)
+        .unwrap();
+    assert_eq!(same.pixel_passes(1), 16);
+    assert_eq!(same.pixel_passes(0), 18);
 }

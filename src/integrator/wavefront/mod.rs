@@ -71,15 +71,18 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         Wavefront { tracer }
     }
 
-    /// One radiance sample for every pixel of row `y` (0 = bottom) in `pass`, into
-    /// `radiance` (the row); with `surfaces`, each pixel's first visible surface too
-    /// ([`SurfaceSample::MISS`] where the camera ray misses). Returns the rays traced.
+    /// One radiance sample for each pixel of row `y` (0 = bottom) at the given `columns`
+    /// (all of them, or the pixels adaptive sampling keeps active) in `pass`, into
+    /// `radiance` (one slot per column, in order); with `surfaces`, each pixel's first
+    /// visible surface too ([`SurfaceSample::MISS`] where the camera ray misses). Returns
+    /// the rays traced.
     ///
     /// The stages run compiled for the widest instruction set the lanes use on this
     /// machine ([`with_widest_isa`]); the image is the same bits on any.
     pub fn render_row<S: Sampler>(
         &self,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -87,7 +90,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_row_stages::<S>(y, pass, seed, radiance, surfaces),
+            || self.render_row_stages::<S>(y, columns, pass, seed, radiance, surfaces),
         )
     }
 
@@ -96,6 +99,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     fn render_row_stages<S: Sampler>(
         &self,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -105,14 +109,15 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let scene = t.scene;
         let mut counts = RayCounts::default();
         let n = radiance.len();
+        assert_eq!(columns.len(), n, "a radiance slot per column");
         let mut paths = Paths::<S>::with_capacity(n);
         let mut shadows = Shadows::default();
 
         // Camera rays, and their closest hits in coherent packets.
         let camera = scene.camera.raster(scene.width, scene.height);
-        for x in 0..n as u32 {
+        for (slot, &x) in columns.iter().enumerate() {
             let (sampler, ray) = camera_sample::<S>(&camera, scene.width, seed, x, y, pass);
-            paths.pixel.push(x);
+            paths.pixel.push(slot as u32);
             paths.sampler.push(sampler);
             paths.ray.push(ray);
             paths.hit.push(None);
@@ -363,10 +368,12 @@ mod tests {
                 for pass in 0..2 {
                     for y in (0..scene.height).step_by(5) {
                         let w = scene.width as usize;
+                        let xs: Vec<u32> = (0..scene.width).collect();
                         let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
-                        let ca = wavefront.render_row::<SobolSampler>(y, pass, 3, &mut a, None);
-                        let cb =
-                            wavefront.render_row_stages::<SobolSampler>(y, pass, 3, &mut b, None);
+                        let ca =
+                            wavefront.render_row::<SobolSampler>(y, &xs, pass, 3, &mut a, None);
+                        let cb = wavefront
+                            .render_row_stages::<SobolSampler>(y, &xs, pass, 3, &mut b, None);
                         let bits = |v: &[Vec3]| -> Vec<u32> {
                             v.iter()
                                 .flat_map(|c| c.to_array().map(f32::to_bits))

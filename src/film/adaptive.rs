@@ -1,0 +1,294 @@
+//! Adaptive sampling's stopping rule (`render --adaptive T`): at fixed pass boundaries,
+//! the pixels whose pooled relative error is at most `T` stop, as a pure function of the
+//! film, so a render, its shards, merges and resumes decide alike.
+//!
+//! - **Schedule.** Every pixel first gets [`AdaptiveRule::min_passes`] passes (Cycles'
+//!   rule `max(4, ⌈16 / T^0.3⌉)`, rounded up to a whole round); after that a decision
+//!   falls every [`ADAPTIVE_EVERY`] passes (16: four passes of each of the 4 error groups,
+//!   so the groups stay equal). A pixel's passes stay consecutive (`0..stop`), so the
+//!   Sobol sampler keeps its stratification per pixel.
+//! - **Statistic.** One pixel's estimate (the spread of its 4 group means) has 3 degrees of
+//!   freedom: stopping on it alone stops pixels whose estimate is low by chance, and those
+//!   are the pixels whose rare bright samples have not come yet — a dark bias. The rule
+//!   pools the 3×3 window around the pixel: `e² = Σ v_j / Σ (L_j² + f²)`, `v_j` the
+//!   estimated variance of pixel `j`'s mean luminance, `L_j` its mean luminance, over the
+//!   window (clipped at the image's edge), about 27 degrees of freedom.
+//! - **Dark pixels.** `f` is 10 % of the image's mean luminance ([`ADAPTIVE_FLOOR`]): a
+//!   pixel much darker than that is held to an absolute error of `T·f` rather than a
+//!   relative one, which would spend the most passes where the error is least visible.
+//!   Cycles divides by `sqrt(I)` instead, which depends on the exposure (scale the
+//!   lights by 100 and its threshold means something else); this floor scales with the
+//!   image.
+//! - **Neighbours.** A pixel stays active while a pixel of its 3×3 window is active and
+//!   unconverged (Cycles' filter). A stopped pixel never starts again (its passes would no
+//!   longer be consecutive).
+
+use super::estimate::LUMINANCE;
+use super::{Film, MAX_ERROR_GROUPS, QUANTUM};
+
+/// Passes between two decisions (four of each error group).
+pub const ADAPTIVE_EVERY: u32 = 16;
+
+/// The floor `f` of the denominator `L² + f²`, as a fraction of the image's mean
+/// luminance.
+pub const ADAPTIVE_FLOOR: f64 = 0.1;
+
+/// The settings keys that record the schedule in a state header.
+pub const ADAPTIVE_KEY: &str = "adaptive";
+/// The settings key of the minimum passes.
+pub const ADAPTIVE_MIN_KEY: &str = "adaptive_min";
+/// The settings key of the passes between decisions.
+pub const ADAPTIVE_EVERY_KEY: &str = "adaptive_every";
+
+/// When and on what adaptive sampling stops pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveRule {
+    /// The pooled relative error at which a pixel stops.
+    pub threshold: f64,
+    /// Passes every pixel gets before the first decision (a multiple of `every`).
+    pub min_passes: u32,
+    /// Passes between decisions.
+    pub every: u32,
+}
+
+impl AdaptiveRule {
+    /// The rule for `threshold` with `min_passes` (default: Cycles' rule), rounded up to
+    /// a whole number of rounds of [`ADAPTIVE_EVERY`] passes.
+    pub fn new(threshold: f64, min_passes: Option<u32>) -> AdaptiveRule {
+        let every = ADAPTIVE_EVERY;
+        let min = min_passes.unwrap_or_else(|| Self::cycles_min(threshold));
+        AdaptiveRule {
+            threshold,
+            min_passes: min.max(1).div_ceil(every).saturating_mul(every),
+            every,
+        }
+    }
+
+    /// Cycles' minimum: `max(4, ⌈16 / T^0.3⌉)`.
+    pub fn cycles_min(threshold: f64) -> u32 {
+        let m = (16.0 / threshold.powf(0.3)).ceil();
+        (m.min(f64::from(u32::MAX / 2)) as u32).max(4)
+    }
+
+    /// True if a decision falls before pass `pass`.
+    pub fn is_boundary(&self, pass: u32) -> bool {
+        pass >= self.min_passes && (pass - self.min_passes) % self.every == 0
+    }
+
+    /// The first decision after pass `pass` (the end of the round `pass` is in).
+    pub fn next_boundary(&self, pass: u32) -> u32 {
+        if pass < self.min_passes {
+            self.min_passes
+        } else {
+            pass.saturating_add(self.every - (pass - self.min_passes) % self.every)
+        }
+    }
+
+    /// The state header's settings of the rule.
+    pub fn settings(&self) -> [(&'static str, String); 3] {
+        [
+            (ADAPTIVE_KEY, self.threshold.to_string()),
+            (ADAPTIVE_MIN_KEY, self.min_passes.to_string()),
+            (ADAPTIVE_EVERY_KEY, self.every.to_string()),
+        ]
+    }
+
+    /// The rule a state header's settings record, `Ok(None)` for a uniform render.
+    pub fn from_settings(
+        get: impl Fn(&str) -> Option<String>,
+    ) -> Result<Option<AdaptiveRule>, String> {
+        let Some(t) = get(ADAPTIVE_KEY) else {
+            return Ok(None);
+        };
+        let threshold: f64 = t
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite() && *t > 0.0)
+            .ok_or_else(|| format!("adaptive threshold '{t}' is not a positive number"))?;
+        let num = |k: &str| -> Result<u32, String> {
+            let v = get(k).ok_or_else(|| format!("{ADAPTIVE_KEY} without {k}"))?;
+            v.parse()
+                .ok()
+                .filter(|&n: &u32| n > 0)
+                .ok_or_else(|| format!("{k} '{v}' is not a positive pass count"))
+        };
+        let (min_passes, every) = (num(ADAPTIVE_MIN_KEY)?, num(ADAPTIVE_EVERY_KEY)?);
+        if every != ADAPTIVE_EVERY || min_passes % every != 0 {
+            return Err(format!(
+                "adaptive schedule {min_passes} + every {every} passes is not one this pathlight renders (every {ADAPTIVE_EVERY}, from a multiple of it)"
+            ));
+        }
+        Ok(Some(AdaptiveRule {
+            threshold,
+            min_passes,
+            every,
+        }))
+    }
+}
+
+impl Film {
+    /// Per pixel, film order (row 0 first): the pooled relative error of the rule, or
+    /// `None` where a pixel of the window has no estimate yet.
+    fn pooled_errors(&self) -> Vec<Option<f64>> {
+        let (w, h) = (self.width(), self.height());
+        let k = self.groups.count();
+        // Top row first: the mean luminance and the variance of its mean.
+        let stats: Vec<(f64, Option<f64>)> = self.top_row_first(|i, n| {
+            let g = self.pixel_sums(i);
+            let lum: [f64; MAX_ERROR_GROUPS] = std::array::from_fn(|j| {
+                g.get(j).map_or(0.0, |s| {
+                    (0..3).map(|c| LUMINANCE[c] * s[c] as f64).sum::<f64>() * QUANTUM
+                })
+            });
+            let samples: u64 = n.iter().sum();
+            let mean = lum.iter().sum::<f64>() / samples.max(1) as f64;
+            (mean, super::estimate::variance_of_mean(&lum[..k], n))
+        });
+        // A sequential sum: the same floor on any thread count.
+        let image_mean = stats.iter().map(|s| s.0).sum::<f64>() / stats.len().max(1) as f64;
+        let f2 = (ADAPTIVE_FLOOR * image_mean).powi(2);
+        let mut out = vec![None; w * h];
+        for row in 0..h {
+            for x in 0..w {
+                let (mut v, mut d, mut known) = (0.0, 0.0, true);
+                for r in row.saturating_sub(1)..(row + 2).min(h) {
+                    for c in x.saturating_sub(1)..(x + 2).min(w) {
+                        let (l, var) = stats[r * w + c];
+                        match var {
+                            Some(var) => v += var,
+                            None => known = false,
+                        }
+                        d += l * l + f2;
+                    }
+                }
+                // A window of black pixels with no variance has converged.
+                let e = if v == 0.0 { 0.0 } else { (v / d).sqrt() };
+                out[(h - 1 - row) * w + x] = known.then_some(e);
+            }
+        }
+        out
+    }
+
+    /// The decision of `rule` before pass `pass` (a boundary, with the film holding passes
+    /// `0..pass`): stops every active pixel none of whose 3×3 window is active with a
+    /// pooled error above the threshold. Returns how many pixels stopped; deciding twice
+    /// at one boundary stops no more.
+    pub fn adaptive_stop(&mut self, rule: &AdaptiveRule, pass: u32) -> usize {
+        let (w, h) = (self.width(), self.height());
+        let errors = self.pooled_errors();
+        let open: Vec<bool> = (0..w * h)
+            .map(|i| self.is_active(i) && errors[i].is_none_or(|e| e > rule.threshold))
+            .collect();
+        let stop: Vec<usize> = (0..w * h)
+            .filter(|&i| {
+                let (x, y) = (i % w, i / w);
+                self.is_active(i)
+                    && !(y.saturating_sub(1)..(y + 2).min(h))
+                        .any(|r| (x.saturating_sub(1)..(x + 2).min(w)).any(|c| open[r * w + c]))
+            })
+            .collect();
+        self.stop_pixels(pass, stop)
+    }
+
+    /// The `samples` layer: each pixel's passes (top row first, the count in every
+    /// channel).
+    pub fn samples_image(&self) -> super::Image {
+        let data = self.top_row_first(|i, _| [self.pixel_passes(i) as f32; 3]);
+        self.image(data)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::film::ErrorGroups;
+    use crate::math::Vec3;
+
+    #[test]
+    fn the_schedule_follows_cycles_and_whole_rounds() {
+        // 16 / 0.01^0.3 = 63.7 → 64; 16 / 0.1^0.3 = 31.9 → 32.
+        assert_eq!(AdaptiveRule::cycles_min(0.01), 64);
+        assert_eq!(AdaptiveRule::cycles_min(0.1), 32);
+        assert_eq!(AdaptiveRule::cycles_min(1e9), 4);
+        let r = AdaptiveRule::new(0.05, None);
+        // 16 / 0.05^0.3 = 39.3 → 40 → 48.
+        assert_eq!((r.min_passes, r.every), (48, 16));
+        assert!(!r.is_boundary(32) && r.is_boundary(48) && r.is_boundary(64));
+        assert!(!r.is_boundary(56));
+        assert_eq!(r.next_boundary(0), 48);
+        assert_eq!(r.next_boundary(48), 64);
+        assert_eq!(r.next_boundary(50), 64);
+        assert_eq!(AdaptiveRule::new(0.05, Some(1)).min_passes, 16);
+        let get = |k: &str| {
+            r.settings()
+                .into_iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v)
+        };
+        assert_eq!(AdaptiveRule::from_settings(get), Ok(Some(r)));
+        assert_eq!(AdaptiveRule::from_settings(|_| None), Ok(None));
+        let bad = |k: &str| (k == ADAPTIVE_KEY).then(|| "-1".to_string());
+        assert!(AdaptiveRule::from_settings(bad).is_err());
+    }
+
+    /// A 5×1 film whose pixel 0 is noisy and the rest constant.
+    fn film_with_one_noisy_pixel(passes: u32) -> Film {
+        let mut film = Film::with_layout(5, 1, false, ErrorGroups::Four);
+        for p in 0..passes {
+            let noisy = if p % 2 == 0 { 0.0 } else { 2.0 };
+            let row = [noisy, 1.0, 1.0, 1.0, 1.0].map(Vec3::splat);
+            film.add_pass(p, &row, None);
+        }
+        film
+    }
+
+    #[test]
+    fn converged_pixels_stop_and_the_neighbours_of_noisy_ones_stay() {
+        let mut film = film_with_one_noisy_pixel(16);
+        let rule = AdaptiveRule::new(0.01, Some(16));
+        // Pixel 0 alternates 0, 2 over passes: its groups 0, 2 see 0 and 1, 3 see 2, so
+        // its estimate is far from 0, and so is pixel 1's pooled one (its window holds
+        // pixel 0); 2..4 have none, but 2 stays beside the unconverged pixel 1.
+        assert_eq!(film.adaptive_stop(&rule, 16), 2);
+        let active: Vec<bool> = (0..5).map(|i| film.is_active(i)).collect();
+        assert_eq!(active, [true, true, true, false, false]);
+        assert_eq!(film.active_count(), 3);
+        // The same decision again stops nothing more.
+        assert_eq!(film.adaptive_stop(&rule, 16), 0);
+        let pixels = [0, 1, 2];
+        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 3], None);
+        assert_eq!(
+            (0..5).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
+            [17, 17, 17, 16, 16]
+        );
+        assert_eq!(film.pixel_passes_total(), 17 * 3 + 16 * 2);
+        // Each pixel's mean is over its own passes.
+        let mean = film.mean();
+        assert_eq!(mean.data[2], [1.0; 3]);
+        assert!((mean.data[0][0] - 17.0 / 17.0).abs() < 1e-6);
+        assert_eq!(film.samples_image().data[1], [17.0; 3]);
+    }
+
+    #[test]
+    fn a_threshold_that_stops_nothing_keeps_the_uniform_film() {
+        // Every pixel noisy: at a threshold of 1e-300 none converges, and the film stays
+        // the uniform one, with no per-pixel stops at all.
+        let mut film = Film::with_layout(3, 2, false, ErrorGroups::Four);
+        for p in 0..16 {
+            film.add_pass(p, &[Vec3::splat((p % 3) as f32); 6], None);
+        }
+        let before = film.clone();
+        assert_eq!(
+            film.adaptive_stop(&AdaptiveRule::new(1e-300, Some(16)), 16),
+            0
+        );
+        assert!(!film.has_stops() && film.active_count() == 6);
+        assert_eq!(film.mean(), before.mean());
+        // A threshold of 1e300 stops all of them.
+        assert_eq!(
+            film.adaptive_stop(&AdaptiveRule::new(1e300, Some(16)), 16),
+            6
+        );
+        assert_eq!(film.active_count(), 0);
+    }
+}
