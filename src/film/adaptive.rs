@@ -127,9 +127,9 @@ impl AdaptiveRule {
 }
 
 impl Film {
-    /// Per pixel, film order (row 0 first): the pooled relative error of the rule, or
-    /// `None` where a pixel of the window has no estimate yet.
-    fn pooled_errors(&self) -> Vec<Option<f64>> {
+    /// Per pixel, film order (row 0 first): the variance of the mean luminance (`None`
+    /// before two groups hold samples) and the denominator term `L² + f²`.
+    fn luminance_terms(&self) -> Vec<(Option<f64>, f64)> {
         let (w, h) = (self.width(), self.height());
         let k = self.groups.count();
         // Top row first: the mean luminance and the variance of its mean.
@@ -147,45 +147,56 @@ impl Film {
         // A sequential sum: the same floor on any thread count.
         let image_mean = stats.iter().map(|s| s.0).sum::<f64>() / stats.len().max(1) as f64;
         let f2 = (ADAPTIVE_FLOOR * image_mean).powi(2);
-        let mut out = vec![None; w * h];
+        let mut out = vec![(None, 0.0); w * h];
         for row in 0..h {
             for x in 0..w {
-                let (mut v, mut d, mut known) = (0.0, 0.0, true);
-                for r in row.saturating_sub(1)..(row + 2).min(h) {
-                    for c in x.saturating_sub(1)..(x + 2).min(w) {
-                        let (l, var) = stats[r * w + c];
-                        match var {
-                            Some(var) => v += var,
-                            None => known = false,
-                        }
-                        d += l * l + f2;
-                    }
-                }
-                // A window of black pixels with no variance has converged.
-                let e = if v == 0.0 { 0.0 } else { (v / d).sqrt() };
-                out[(h - 1 - row) * w + x] = known.then_some(e);
+                let (l, v) = stats[row * w + x];
+                out[(h - 1 - row) * w + x] = (v, l * l + f2);
             }
         }
         out
     }
 
     /// The decision of `rule` before pass `pass` (a boundary, with the film holding passes
-    /// `0..pass`): stops every active pixel none of whose 3×3 window is active with a
-    /// pooled error above the threshold. Returns how many pixels stopped; deciding twice
-    /// at one boundary stops no more.
+    /// `0..pass`): stops every active pixel `i` none of whose 3×3 window is an active
+    /// pixel `j` whose pooled error, over `j`'s window without `i`, is above the
+    /// threshold. Leaving `i` out makes its stop a function of the other pixels' samples
+    /// (see the module doc). Returns how many pixels stopped; deciding twice at one
+    /// boundary stops no more.
     pub fn adaptive_stop(&mut self, rule: &AdaptiveRule, pass: u32) -> usize {
         let (w, h) = (self.width(), self.height());
-        let errors = self.pooled_errors();
-        let open: Vec<bool> = (0..w * h)
-            .map(|i| self.is_active(i) && errors[i].is_none_or(|e| e > rule.threshold))
-            .collect();
-        let stop: Vec<usize> = (0..w * h)
-            .filter(|&i| {
-                let (x, y) = (i % w, i / w);
-                self.is_active(i)
-                    && !(y.saturating_sub(1)..(y + 2).min(h))
-                        .any(|r| (x.saturating_sub(1)..(x + 2).min(w)).any(|c| open[r * w + c]))
+        let terms = self.luminance_terms();
+        let window = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (y.saturating_sub(1)..(y + 2).min(h))
+                .flat_map(move |r| (x.saturating_sub(1)..(x + 2).min(w)).map(move |c| r * w + c))
+        };
+        // Each window's sums: Σ v, Σ (L² + f²), and how many pixels have no estimate.
+        let sums: Vec<(f64, f64, u32)> = (0..w * h)
+            .map(|j| {
+                window(j).fold((0.0, 0.0, 0), |(v, d, u), q| match terms[q] {
+                    (Some(var), den) => (v + var, d + den, u),
+                    (None, den) => (v, d + den, u + 1),
+                })
             })
+            .collect();
+        let open = |j: usize, i: usize| -> bool {
+            if !self.is_active(j) {
+                return false;
+            }
+            let (mut v, mut d, mut u) = sums[j];
+            match terms[i] {
+                (Some(var), den) => (v, d) = (v - var, d - den),
+                (None, den) => (d, u) = (d - den, u - 1),
+            }
+            // Rounding can leave a hair below 0 of a window whose variance is i's.
+            let v = v.max(0.0);
+            // A window with no estimate, or only i, is not known to have converged; one
+            // whose other pixels have no variance (black, or a light seen) has.
+            u > 0 || d <= 0.0 || (v > 0.0 && (v / d).sqrt() > rule.threshold)
+        };
+        let stop: Vec<usize> = (0..w * h)
+            .filter(|&i| self.is_active(i) && !window(i).any(|j| open(j, i)))
             .collect();
         self.stop_pixels(pass, stop)
     }
@@ -231,12 +242,17 @@ mod tests {
         assert!(AdaptiveRule::from_settings(bad).is_err());
     }
 
-    /// A 5×1 film whose pixel 0 is noisy and the rest constant.
-    fn film_with_one_noisy_pixel(passes: u32) -> Film {
-        let mut film = Film::with_layout(5, 1, false, ErrorGroups::Four);
+    /// A 6×1 film whose pixels in `noisy` alternate 0, 2 over the passes and the rest
+    /// are constant.
+    fn film_with_noisy(noisy: &[usize], passes: u32) -> Film {
+        let mut film = Film::with_layout(6, 1, false, ErrorGroups::Four);
         for p in 0..passes {
-            let noisy = if p % 2 == 0 { 0.0 } else { 2.0 };
-            let row = [noisy, 1.0, 1.0, 1.0, 1.0].map(Vec3::splat);
+            let row: Vec<Vec3> = (0..6)
+                .map(|i| match noisy.contains(&i) {
+                    true => Vec3::splat(if p % 2 == 0 { 0.0 } else { 2.0 }),
+                    false => Vec3::ONE,
+                })
+                .collect();
             film.add_pass(p, &row, None);
         }
         film
@@ -244,29 +260,36 @@ mod tests {
 
     #[test]
     fn converged_pixels_stop_and_the_neighbours_of_noisy_ones_stay() {
-        let mut film = film_with_one_noisy_pixel(16);
+        // Pixels 0 and 1 alternate 0, 2 (groups 0, 2 see 0 and 1, 3 see 2: an estimate
+        // far from 0); 2..5 have no variance. Pixel 0's pooled error without itself is
+        // pixel 1's, and the other way round: both stay. 2 stays beside 1, whose window
+        // without 2 holds 0 and 1; 3 beside 2, whose window without 3 holds 1; 4 and 5
+        // stop.
+        let mut film = film_with_noisy(&[0, 1], 16);
         let rule = AdaptiveRule::new(0.01, Some(16));
-        // Pixel 0 alternates 0, 2 over passes: its groups 0, 2 see 0 and 1, 3 see 2, so
-        // its estimate is far from 0, and so is pixel 1's pooled one (its window holds
-        // pixel 0); 2..4 have none, but 2 stays beside the unconverged pixel 1.
         assert_eq!(film.adaptive_stop(&rule, 16), 2);
-        let active: Vec<bool> = (0..5).map(|i| film.is_active(i)).collect();
-        assert_eq!(active, [true, true, true, false, false]);
-        assert_eq!(film.active_count(), 3);
+        let active: Vec<bool> = (0..6).map(|i| film.is_active(i)).collect();
+        assert_eq!(active, [true, true, true, true, false, false]);
+        assert_eq!(film.active_count(), 4);
         // The same decision again stops nothing more.
         assert_eq!(film.adaptive_stop(&rule, 16), 0);
-        let pixels = [0, 1, 2];
-        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 3], None);
+        let pixels = [0, 1, 2, 3];
+        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 4], None);
         assert_eq!(
-            (0..5).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
-            [17, 17, 17, 16, 16]
+            (0..6).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
+            [17, 17, 17, 17, 16, 16]
         );
-        assert_eq!(film.pixel_passes_total(), 17 * 3 + 16 * 2);
+        assert_eq!(film.pixel_passes_total(), 17 * 4 + 16 * 2);
         // Each pixel's mean is over its own passes.
         let mean = film.mean();
-        assert_eq!(mean.data[2], [1.0; 3]);
+        assert_eq!(mean.data[5], [1.0; 3]);
         assert!((mean.data[0][0] - 17.0 / 17.0).abs() < 1e-6);
         assert_eq!(film.samples_image().data[1], [17.0; 3]);
+        // The price of leaving a pixel out of its own statistic: a lone noisy pixel among
+        // quiet ones is not seen, and stops with them.
+        let mut lone = film_with_noisy(&[0], 16);
+        lone.adaptive_stop(&rule, 16);
+        assert!(!lone.is_active(0) && lone.is_active(1) && lone.is_active(2));
     }
 
     #[test]

@@ -1,0 +1,375 @@
+//! Adaptive sampling (`render --adaptive T`, issue 25): stopped pixels cost nothing, a
+//! threshold that stops nothing is the uniform render, the analytic scenes stay unbiased,
+//! the passes go to the noisy region, and at equal cost the image is closer to a reference
+//! than uniform passes; rounds of shards merge, and renders resume, to the one-process
+//! bytes.
+
+mod common;
+
+use common::{bytes, ok};
+use pathlight::accel::{self, BackendKind};
+use pathlight::film::{AdaptiveRule, ErrorGroups, Film, Image};
+use pathlight::integrator::Strategy;
+use pathlight::render::{self, Control, PassReport, RenderOutput, RenderSettings};
+use pathlight::scene::{Scene, analytic_scene, closed_sphere_scene, load_scene};
+
+fn render_with(scene: &Scene, settings: &RenderSettings) -> RenderOutput {
+    let accel = accel::build(BackendKind::Obvhs, scene).unwrap();
+    render::render(
+        scene,
+        accel.as_ref(),
+        settings,
+        &mut |_: &Film, _: &PassReport| Control::Continue,
+    )
+}
+
+/// MIS in four error groups, `passes` at most, adaptive with `rule` if given.
+fn settings(passes: u32, seed: u64, rule: Option<AdaptiveRule>) -> RenderSettings {
+    let mut s = RenderSettings::new(Strategy::Mis, Some(passes), seed);
+    s.error_groups = ErrorGroups::Four;
+    s.adaptive = rule;
+    s
+}
+
+fn doorway(w: u32, h: u32) -> Scene {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/doorway.scn");
+    let mut scene = load_scene(std::path::Path::new(path)).unwrap().scene;
+    (scene.width, scene.height) = (w, h);
+    scene
+}
+
+fn bits(img: &Image) -> Vec<u32> {
+    img.data.iter().flatten().map(|c| c.to_bits()).collect()
+}
+
+#[test]
+fn a_threshold_that_stops_nothing_gives_the_uniform_bits() {
+    let scene = doorway(24, 18);
+    let uniform = render_with(&scene, &settings(64, 1, None));
+    let never = render_with(
+        &scene,
+        &settings(64, 1, Some(AdaptiveRule::new(1e-12, Some(16)))),
+    );
+    assert!(!never.film.has_stops());
+    assert_eq!(never.rounds.len(), 3, "decisions at 16, 32, 48");
+    assert_eq!(never.film.sums(), uniform.film.sums());
+    assert_eq!(bits(&never.film.mean()), bits(&uniform.film.mean()));
+    assert_eq!(never.rays.total(), uniform.rays.total());
+}
+
+#[test]
+fn stopped_pixels_trace_no_rays() {
+    // A render whose pixels stop at different rounds: every camera ray is one pixel-pass
+    // of the film, so a stopped pixel traced none; fewer rays than uniform passes.
+    let scene = doorway(32, 24);
+    let rule = AdaptiveRule::new(0.2, Some(16));
+    let out = render_with(&scene, &settings(256, 0, Some(rule)));
+    let film = &out.film;
+    let pixels = 32 * 24;
+    let spent = film.pixel_passes_total();
+    assert_eq!(out.rays.primary, spent, "a camera ray per pixel-pass");
+    assert!(film.has_stops() && film.active_count() < pixels as usize);
+    let uniform = u64::from(film.passes()) * pixels;
+    assert!(
+        spent * 10 < uniform * 9,
+        "{spent} of {uniform} pixel-passes: most pixels stopped before the end"
+    );
+    // Every round's stops are recorded, and the counts fall.
+    assert!(out.rounds.windows(2).all(|w| w[0].1 >= w[1].1));
+    let uniform_rays = render_with(&scene, &settings(film.passes(), 0, None)).rays;
+    assert!(out.rays.total() < uniform_rays.total());
+}
+
+#[test]
+fn the_noisy_region_gets_the_passes() {
+    // The doorway: what is seen through the door (the light, the ground it lights) and
+    // the floor it lights through the door are bright and lit directly, so quiet; the rest
+    // of the room is lit after a bounce, dimmer and noisy. Directly lit pixels are told
+    // apart by their converged luminance (above 1, where the room is below 0.5).
+    let scene = doorway(48, 36);
+    let rule = AdaptiveRule::new(0.15, Some(32));
+    let out = render_with(&scene, &settings(512, 0, Some(rule)));
+    let mean = out.film.mean();
+    let counts = out.film.samples_image();
+    let lum = |p: [f32; 3]| 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+    let (mut bright, mut dim) = ((0.0, 0), (0.0, 0));
+    for (p, n) in mean.data.iter().zip(&counts.data) {
+        let slot = if lum(*p) > 1.0 { &mut bright } else { &mut dim };
+        slot.0 += f64::from(n[0]);
+        slot.1 += 1;
+    }
+    let (b, d) = (bright.0 / bright.1 as f64, dim.0 / dim.1 as f64);
+    println!(
+        "bright {} pixels: {b:.0} passes; dim {} pixels: {d:.0} passes",
+        bright.1, dim.1
+    );
+    assert!(bright.1 >= 20 && dim.1 >= 500, "both regions are there");
+    assert!(
+        d > 2.0 * b,
+        "the noisy room gets {d:.0} passes, the door {b:.0}"
+    );
+}
+
+/// `sqrt(mean((a − r)² / (r² + 0.01)))` over pixels and channels.
+fn relative_error(a: &Image, r: &Image) -> f64 {
+    let mut sum = 0.0;
+    for (p, q) in a.data.iter().zip(&r.data) {
+        for c in 0..3 {
+            let (x, y) = (f64::from(p[c]), f64::from(q[c]));
+            sum += (x - y).powi(2) / (y * y + 0.01);
+        }
+    }
+    (sum / (3 * a.data.len()) as f64).sqrt()
+}
+
+#[test]
+fn adaptive_beats_uniform_passes_at_equal_cost() {
+    // The doorway at 40×30 against a 2048-pass reference. The adaptive render's cost is
+    // its pixel-passes (its camera rays, as counted above); the uniform render gets as
+    // many, rounded up to whole passes. Two seeds each, so one lucky image does not
+    // decide. A rule that never stops is the uniform render and fails the 0.85.
+    let scene = doorway(40, 30);
+    let reference = render_with(&scene, &settings(2048, 99, None)).film.mean();
+    let pixels = 40 * 30;
+    let (mut adaptive, mut uniform) = (0.0, 0.0);
+    for seed in 0..2 {
+        let rule = AdaptiveRule::new(0.1, None);
+        let a = render_with(&scene, &settings(1024, seed, Some(rule)));
+        let spent = a.film.pixel_passes_total();
+        let passes = spent.div_ceil(pixels) as u32;
+        let u = render_with(&scene, &settings(passes, seed, None));
+        let (ea, eu) = (
+            relative_error(&a.film.mean(), &reference),
+            relative_error(&u.film.mean(), &reference),
+        );
+        println!(
+            "seed {seed}: adaptive {ea:.4} ({spent} pixel-passes), uniform {eu:.4} ({passes} passes)"
+        );
+        adaptive += ea;
+        uniform += eu;
+    }
+    assert!(
+        adaptive < 0.85 * uniform,
+        "adaptive {adaptive:.4} against uniform {uniform:.4}"
+    );
+}
+
+/// The image mean (green; every pixel of these scenes has nearly the same expectation)
+/// and the pixel-passes per pixel, of `settings`.
+fn image_mean(scene: &Scene, settings: &RenderSettings) -> (f64, f64) {
+    let out = render_with(scene, settings);
+    let img = out.film.mean();
+    let n = img.data.len() as f64;
+    let g = img.data.iter().map(|p| f64::from(p[1])).sum::<f64>() / n;
+    (g, out.film.pixel_passes_total() as f64 / n)
+}
+
+/// Mean and σ of the mean of `xs`.
+fn mean_sigma(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let var = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+#[test]
+fn the_analytic_scenes_stay_unbiased_under_adaptive_sampling() {
+    // 16×16 images, 32 seeds, thresholds that stop pixels over several rounds. The bias
+    // of the stopping rule is the mean over seeds of (adaptive − uniform 256 passes) of
+    // the same seed's image mean, σ from the spread of the 32 differences; it must be
+    // within 3σ of 0. The closed sphere's every pixel has the closed form, so its
+    // adaptive mean is checked against that too (the analytic scene's off-centre pixels
+    // are darker than its closed form by up to 1.5e-4 relative, the pixel footprint).
+    let mut analytic = analytic_scene(16.0, 1.0, 4.0, 0.5);
+    let (mut closed, closed_expected) = closed_sphere_scene(2.0, 1.0, 4.0, 0.8);
+    for s in [&mut analytic, &mut closed] {
+        (s.width, s.height) = (16, 16);
+    }
+    for (name, scene, expected, threshold) in [
+        ("analytic", &analytic, None, 0.004),
+        ("closed sphere", &closed, Some(closed_expected), 0.05),
+    ] {
+        let rule = AdaptiveRule::new(threshold, Some(16));
+        let (mut diffs, mut means, mut spent) = (Vec::new(), Vec::new(), 0.0);
+        for seed in 0..32 {
+            let (a, n) = image_mean(scene, &settings(256, seed, Some(rule)));
+            let (u, _) = image_mean(scene, &settings(256, seed, None));
+            diffs.push(a - u);
+            means.push(a);
+            spent += n / 32.0;
+        }
+        let (bias, sigma) = mean_sigma(&diffs);
+        let (m, sm) = mean_sigma(&means);
+        println!(
+            "{name}: adaptive {m:.6} ± {sm:.6}; bias against uniform {bias:.2e} ± {sigma:.2e} (z = {:.2}); {spent:.1} passes per pixel of 256",
+            bias / sigma
+        );
+        assert!(
+            spent < 200.0,
+            "{name}: pixels stopped ({spent:.1} passes of 256)"
+        );
+        assert!(sigma < 0.01 * m, "{name}: σ {sigma} is not a sharp test");
+        assert!(
+            bias.abs() < 3.0 * sigma,
+            "{name}: the stopping rule's bias {bias} is {:.1}σ",
+            bias / sigma
+        );
+        if let Some(e) = expected {
+            let z = (m - e) / sm;
+            assert!(z.abs() < 3.0, "{name}: {m} ± {sm} is {z:.1}σ from {e}");
+        }
+    }
+}
+
+#[test]
+fn rounds_of_shards_merge_and_resume_to_the_one_process_bytes() {
+    // The bundled scene at 48×36, --adaptive 0.1: Cycles' minimum 16/0.1^0.3 → 32, so
+    // rounds 0..32 and 32..48 of --spp 48. Two rounds of three shards each, merged
+    // round by round; a render stopped after the first round and resumed; one and two
+    // threads: the same bytes (image and samples layer).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let common = [
+        "--width",
+        "48",
+        "--height",
+        "36",
+        "--adaptive",
+        "0.1",
+        "--aov",
+        "samples",
+        "-q",
+    ];
+    let with = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = vec!["render".into()];
+        v.extend(common.iter().map(|s| s.to_string()));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let run = |args: Vec<String>| {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        ok(&a, d)
+    };
+    run(with(&[
+        "--spp",
+        "48",
+        "--threads",
+        "1",
+        "-o",
+        "one.exr",
+        "--stats",
+        "one.json",
+    ]));
+    run(with(&["--spp", "48", "--threads", "2", "-o", "two.exr"]));
+    assert!(
+        bytes(d.join("one.exr")) == bytes(d.join("two.exr")),
+        "thread counts"
+    );
+    let stats: serde_json::Value = serde_json::from_slice(&bytes(d.join("one.json"))).unwrap();
+    let active = stats["adaptive"]["active_pixels"].as_u64().unwrap();
+    assert!(active < 48 * 36, "some pixels stopped ({active} active)");
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let state = format!("r0-{i}.plstate");
+        run(with(&["--spp", "48", "--shard", &shard, "--state", &state]));
+    }
+    ok(
+        &[
+            "merge",
+            "r0-0.plstate",
+            "r0-1.plstate",
+            "r0-2.plstate",
+            "--state",
+            "m0.plstate",
+            "-q",
+        ],
+        d,
+    );
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let state = format!("r1-{i}.plstate");
+        ok(
+            &[
+                "render",
+                "--resume",
+                "m0.plstate",
+                "--adaptive",
+                "0.1",
+                "--shard",
+                &shard,
+                "--state",
+                &state,
+                "-q",
+            ],
+            d,
+        );
+    }
+    ok(
+        &[
+            "merge",
+            "m0.plstate",
+            "r1-0.plstate",
+            "r1-1.plstate",
+            "r1-2.plstate",
+            "-o",
+            "merged.exr",
+            "--state",
+            "m1.plstate",
+            "-q",
+        ],
+        d,
+    );
+    assert!(
+        bytes(d.join("merged.exr")) == bytes(d.join("one.exr")),
+        "2 rounds × 3 shards"
+    );
+    // A round past the end renders and writes nothing, successfully.
+    let said = ok(
+        &[
+            "render",
+            "--resume",
+            "m1.plstate",
+            "--adaptive",
+            "0.1",
+            "--shard",
+            "0/3",
+            "--state",
+            "r2-0.plstate",
+        ],
+        d,
+    );
+    assert!(said.contains("the adaptive render is complete"), "{said}");
+    assert!(!d.join("r2-0.plstate").exists());
+    // Stopped after the first round (and mid-round), resumed to the end.
+    run(with(&[
+        "--spp",
+        "32",
+        "--state",
+        "half.plstate",
+        "-o",
+        "half.exr",
+    ]));
+    ok(
+        &["render", "--resume", "half.plstate", "--spp", "40", "-q"],
+        d,
+    );
+    ok(
+        &[
+            "render",
+            "--resume",
+            "half.plstate",
+            "--spp",
+            "48",
+            "-o",
+            "resumed.exr",
+            "-q",
+        ],
+        d,
+    );
+    assert!(
+        bytes(d.join("resumed.exr")) == bytes(d.join("one.exr")),
+        "resumed"
+    );
+    // The samples layer beside it as a heat map.
+    assert!(d.join("one.samples.png").exists());
+}
