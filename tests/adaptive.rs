@@ -408,3 +408,115 @@ fn rounds_of_shards_merge_and_resume_to_the_one_process_bytes() {
     // The samples layer beside it as a heat map.
     assert!(d.join("one.samples.png").exists());
 }
+
+/// The figures of docs/adaptive.md: `cargo test --release --test adaptive -- --ignored
+/// --nocapture` (about 4 minutes on 2 cores). Per scene, against a 4096-pass reference
+/// (four groups, seed 99, its variance layer ranking the pixels by noise): at equal wall
+/// time, uniform passes (the default, one group) against adaptive ones, the relative
+/// error, the RMSE and the share of the pixel-passes spent in the 10 % noisiest pixels;
+/// and the render time until the relative error is 2 % and 1 %.
+#[test]
+#[ignore]
+fn closing_note_numbers() {
+    use std::time::{Duration, Instant};
+    let mut bundled = pathlight::scene::bundled_test_scene().scene;
+    (bundled.width, bundled.height) = (100, 75);
+    for (name, scene, t, budget) in [
+        ("bundled 100x75", bundled, 0.01, 6.0),
+        ("doorway 80x60", doorway(80, 60), 0.05, 6.0),
+    ] {
+        let accel = accel::build(BackendKind::Embree, &scene).unwrap();
+        let mut reference = settings(4096, 99, None);
+        reference.error_groups = ErrorGroups::Four;
+        let ref_film = render::render(
+            &scene,
+            accel.as_ref(),
+            &reference,
+            &mut |_: &Film, _: &PassReport| Control::Continue,
+        )
+        .film;
+        let r = ref_film.mean();
+        let var = ref_film.variance_image();
+        let mut noise: Vec<(f64, usize)> = r
+            .data
+            .iter()
+            .zip(&var.data)
+            .enumerate()
+            .map(|(i, (m, v))| {
+                let s: f64 = (0..3)
+                    .map(|c| f64::from(v[c]) / (f64::from(m[c]).powi(2) + 0.01))
+                    .sum();
+                (s, i)
+            })
+            .collect();
+        noise.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let noisiest: Vec<usize> = noise[..noise.len() / 10].iter().map(|x| x.1).collect();
+        let rmse = |a: &Image| {
+            let s: f64 = a
+                .data
+                .iter()
+                .zip(&r.data)
+                .flat_map(|(p, q)| (0..3).map(move |c| (f64::from(p[c]) - f64::from(q[c])).powi(2)))
+                .sum();
+            (s / (3 * a.data.len()) as f64).sqrt()
+        };
+        for (label, rule) in [
+            ("uniform", None),
+            ("adaptive", Some(AdaptiveRule::new(t, None))),
+        ] {
+            let mut s = settings(1 << 20, 0, rule);
+            if rule.is_none() {
+                s.error_groups = ErrorGroups::One;
+            }
+            // The render's own time (the observer's measuring taken out), and the times
+            // the relative error first falls to 2 % and 1 %.
+            let (mut own, mut spent_observing) = (Duration::ZERO, Duration::ZERO);
+            let (mut at2, mut at1) = (None, None);
+            let out = render::render(
+                &scene,
+                accel.as_ref(),
+                &s,
+                &mut |film: &Film, rep: &PassReport| {
+                    let t0 = Instant::now();
+                    own = rep.elapsed - spent_observing;
+                    let e = relative_error(&film.mean(), &r);
+                    if e <= 0.02 && at2.is_none() {
+                        at2 = Some(own.as_secs_f64());
+                    }
+                    if e <= 0.01 && at1.is_none() {
+                        at1 = Some(own.as_secs_f64());
+                    }
+                    spent_observing += t0.elapsed();
+                    if own.as_secs_f64() >= budget {
+                        Control::Stop
+                    } else {
+                        Control::Continue
+                    }
+                },
+            );
+            let img = out.film.mean();
+            let total = out.film.pixel_passes_total() as f64;
+            let top: f64 = noisiest
+                .iter()
+                .map(|&i| {
+                    // Image order is top row first; the film's is bottom row first.
+                    let (w, h) = (img.width, img.height);
+                    let (x, row) = (i % w, i / w);
+                    out.film.pixel_passes((h - 1 - row) * w + x) as f64
+                })
+                .sum();
+            let show = |t: Option<f64>| t.map_or(format!("> {budget} s"), |t| format!("{t:.2} s"));
+            println!(
+                "{name} {label}{}: {:.2} s, {} passes, relative error {:.4}, RMSE {:.5}, {:.1} % of the pixel-passes in the 10 % noisiest pixels; 2 % at {}, 1 % at {}",
+                rule.map_or(String::new(), |a| format!(" {}", a.threshold)),
+                own.as_secs_f64(),
+                out.film.passes(),
+                relative_error(&img, &r),
+                rmse(&img),
+                100.0 * top / total,
+                show(at2),
+                show(at1),
+            );
+        }
+    }
+}

@@ -67,6 +67,11 @@ fn ply_regressions() {
 }
 
 #[test]
+fn state_regressions() {
+    replay("state", fuzzing::state);
+}
+
+#[test]
 fn scene_build_regressions() {
     replay("scene_build", fuzzing::scene_build);
 }

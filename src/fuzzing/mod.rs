@@ -154,6 +154,52 @@ pub fn scene_build(data: &[u8]) {
     );
 }
 
+/// The render state reader (the bytes are one state file, as a farm reads them from other
+/// machines): a file it takes is a film of the header's size whose pass counts, stops and
+/// means are sound, and written back and read again it is the same film; a file it
+/// refuses gets one line naming the file. Memory stays bounded by the file's size, which
+/// the reader checks against the header before it allocates anything of the header's.
+pub fn state(data: &[u8]) {
+    use crate::film::{StateReader, write_state};
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let path = dir.path().join("fuzz.plstate");
+    std::fs::write(&path, data).expect("write the input");
+    let film = match StateReader::open(&path).and_then(|r| {
+        let header = r.header().clone();
+        r.into_film().map(|f| (f, header))
+    }) {
+        Ok(f) => f,
+        Err(e) => {
+            let line = e.to_string();
+            assert!(
+                line.starts_with(&path.display().to_string()) && !line.contains('\n'),
+                "not one line naming the file: {line}"
+            );
+            return;
+        }
+    };
+    let (film, header) = film;
+    let pixels = film.width() * film.height();
+    assert_eq!(
+        (film.width(), film.height()),
+        (header.width as usize, header.height as usize)
+    );
+    let active = (0..pixels).filter(|&i| film.is_active(i)).count();
+    assert_eq!(active, film.active_count(), "active count");
+    let passes = u64::from(film.passes());
+    assert!((0..pixels).all(|i| film.pixel_passes(i) <= passes));
+    assert!(film.pixel_passes_total() <= passes * pixels as u64);
+    let _ = film.mean();
+    let _ = film.samples_image();
+    let again = dir.path().join("again.plstate");
+    write_state(&film, &header, &again).expect("a film read is written back");
+    let back = StateReader::open(&again)
+        .and_then(StateReader::into_film)
+        .expect("a film written is read back");
+    assert_eq!(back.sums(), film.sums(), "sums round trip");
+    assert_eq!(back.mean(), film.mean(), "means round trip");
+}
+
 /// A mesh file through the loader and placement: whatever comes out is in range and
 /// finite.
 fn mesh_file(name: &str, data: &[u8]) {
