@@ -10,9 +10,17 @@
 //! - **Statistic.** One pixel's estimate (the spread of its 4 group means) has 3 degrees of
 //!   freedom: stopping on it alone stops pixels whose estimate is low by chance, and those
 //!   are the pixels whose rare bright samples have not come yet — a dark bias. The rule
-//!   pools the 3×3 window around the pixel: `e² = Σ v_j / Σ (L_j² + f²)`, `v_j` the
+//!   pools the 3×3 window around the pixel: `e² = mean_j v_j / (L_j² + f²)`, `v_j` the
 //!   estimated variance of pixel `j`'s mean luminance, `L_j` its mean luminance, over the
-//!   window (clipped at the image's edge), about 27 degrees of freedom.
+//!   window (clipped at the image's edge), about 24 degrees of freedom. The mean of the
+//!   pixels' relative variances, not the ratio of their sums: in the ratio a light seen
+//!   directly (no variance, a huge `L²`) swamps its noisy edge pixels, which then stop at
+//!   the minimum with the largest absolute errors of the image.
+//! - **Leaving the pixel out.** Pixel `i`'s stop is decided on its neighbours' windows
+//!   *without `i`*, so it depends on the other pixels' samples, not on its own: with `i`
+//!   in, the pixels whose samples happen to be low (their spread is low too) stop first, a
+//!   bias of −2.3e-4 relative on the analytic scene (7.6σ; docs/adaptive.md). The price:
+//!   a lone noisy pixel among quiet ones is not seen.
 //! - **Dark pixels.** `f` is 0.1 in luminance ([`ADAPTIVE_FLOOR`], 1 being the display's
 //!   white): a pixel much darker than that is held to an absolute error of `T·f` rather
 //!   than a relative one, which would spend the most passes where the error is least
@@ -173,12 +181,14 @@ impl Film {
             (y.saturating_sub(1)..(y + 2).min(h))
                 .flat_map(move |r| (x.saturating_sub(1)..(x + 2).min(w)).map(move |c| r * w + c))
         };
-        // Each window's sums: Σ v, Σ (L² + f²), and how many pixels have no estimate.
-        let sums: Vec<(f64, f64, u32)> = (0..w * h)
+        // Each pixel's relative variance `v / (L² + f²)`, and each window's sum of them
+        // with how many pixels it has and how many of them have no estimate.
+        let rel: Vec<Option<f64>> = terms.iter().map(|&(v, d)| v.map(|v| v / d)).collect();
+        let sums: Vec<(f64, u32, u32)> = (0..w * h)
             .map(|j| {
-                window(j).fold((0.0, 0.0, 0), |(v, d, u), q| match terms[q] {
-                    (Some(var), den) => (v + var, d + den, u),
-                    (None, den) => (v, d + den, u + 1),
+                window(j).fold((0.0, 0, 0), |(s, n, u), q| match rel[q] {
+                    Some(r) => (s + r, n + 1, u),
+                    None => (s, n + 1, u + 1),
                 })
             })
             .collect();
@@ -186,16 +196,17 @@ impl Film {
             if !self.is_active(j) {
                 return false;
             }
-            let (mut v, mut d, mut u) = sums[j];
-            match terms[i] {
-                (Some(var), den) => (v, d) = (v - var, d - den),
-                (None, den) => (d, u) = (d - den, u - 1),
+            let (mut s, mut n, mut u) = sums[j];
+            n -= 1;
+            match rel[i] {
+                Some(r) => s -= r,
+                None => u -= 1,
             }
             // Rounding can leave a hair below 0 of a window whose variance is i's.
-            let v = v.max(0.0);
+            let s = s.max(0.0);
             // A window with no estimate, or only i, is not known to have converged; one
             // whose other pixels have no variance (black, or a light seen) has.
-            u > 0 || d <= 0.0 || (v > 0.0 && (v / d).sqrt() > rule.threshold)
+            u > 0 || n == 0 || (s / f64::from(n)).sqrt() > rule.threshold
         };
         let stop: Vec<usize> = (0..w * h)
             .filter(|&i| self.is_active(i) && !window(i).any(|j| open(j, i)))
