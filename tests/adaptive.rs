@@ -410,7 +410,8 @@ fn rounds_of_shards_merge_and_resume_to_the_one_process_bytes() {
 }
 
 /// The figures of docs/adaptive.md: `cargo test --release --test adaptive -- --ignored
-/// --nocapture` (about 4 minutes on 2 cores). Per scene, against a 4096-pass reference
+/// --nocapture` (about 2 minutes on 2 cores; the images go to
+/// `target/tmp/adaptive-figures/`). Per scene, against a 4096-pass reference
 /// (four groups, seed 99, its variance layer ranking the pixels by noise): at equal wall
 /// time, uniform passes (the default, one group) against adaptive ones, the relative
 /// error, the RMSE and the share of the pixel-passes spent in the 10 % noisiest pixels;
@@ -422,8 +423,8 @@ fn closing_note_numbers() {
     let mut bundled = pathlight::scene::bundled_test_scene().scene;
     (bundled.width, bundled.height) = (100, 75);
     for (name, scene, t, budget) in [
-        ("bundled 100x75", bundled, 0.01, 6.0),
-        ("doorway 80x60", doorway(80, 60), 0.05, 6.0),
+        ("bundled", bundled, 0.02, 15.0),
+        ("doorway", doorway(80, 60), 0.05, 15.0),
     ] {
         let accel = accel::build(BackendKind::Embree, &scene).unwrap();
         let mut reference = settings(4096, 99, None);
@@ -495,6 +496,15 @@ fn closing_note_numbers() {
                 },
             );
             let img = out.film.mean();
+            let figures =
+                std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("adaptive-figures");
+            std::fs::create_dir_all(&figures).unwrap();
+            let samples = pathlight::film::LayerImage {
+                layer: pathlight::film::Layer::Samples,
+                image: out.film.samples_image(),
+            };
+            let file = figures.join(format!("{name}-{label}.png"));
+            pathlight::film::write_layered(&img, &[samples], &file, &Default::default()).unwrap();
             let total = out.film.pixel_passes_total() as f64;
             let top: f64 = noisiest
                 .iter()
