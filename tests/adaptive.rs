@@ -530,3 +530,162 @@ fn closing_note_numbers() {
         }
     }
 }
+
+#[test]
+fn bad_adaptive_input_gets_one_line_and_writes_nothing() {
+    use common::fails;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let small = ["--width", "8", "--height", "6", "-q"];
+    let with = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = vec!["render".into()];
+        v.extend(small.iter().map(|s| s.to_string()));
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let strs = |v: &[String]| v.iter().map(String::as_str).collect::<Vec<_>>().join(" ");
+    let refuse = |extra: &[&str], needle: &str| {
+        let v = with(extra);
+        let a: Vec<&str> = v.iter().map(String::as_str).collect();
+        assert!(!strs(&v).is_empty());
+        fails(&a, d, needle);
+    };
+    refuse(
+        &["--adaptive", "0"],
+        "--adaptive must be a positive relative error",
+    );
+    refuse(
+        &["--adaptive", "nan"],
+        "--adaptive must be a positive relative error",
+    );
+    refuse(&["--adaptive-min", "16"], "--adaptive");
+    refuse(
+        &[
+            "--adaptive",
+            "0.1",
+            "--passes",
+            "0..8",
+            "--state",
+            "p.plstate",
+        ],
+        "--passes splits a uniform render",
+    );
+    ok(
+        &with(&["--spp", "8", "--state", "u.plstate", "-o", "u.exr"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        d,
+    );
+    ok(
+        &with(&[
+            "--spp",
+            "48",
+            "--adaptive",
+            "0.1",
+            "--state",
+            "a.plstate",
+            "-o",
+            "a.exr",
+        ])
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>(),
+        d,
+    );
+    ok(
+        &with(&[
+            "--spp",
+            "48",
+            "--adaptive",
+            "0.1",
+            "--shard",
+            "0/2",
+            "--state",
+            "s0.plstate",
+        ])
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>(),
+        d,
+    );
+    let resume = |extra: &[&str], needle: &str| {
+        let mut a = vec!["render", "-q"];
+        a.extend_from_slice(extra);
+        fails(&a, d, needle);
+    };
+    resume(
+        &[
+            "--resume",
+            "u.plstate",
+            "--shard",
+            "0/2",
+            "--state",
+            "x.plstate",
+        ],
+        "--shard with --resume renders a round of an adaptive render",
+    );
+    resume(
+        &[
+            "--resume",
+            "u.plstate",
+            "--adaptive",
+            "0.1",
+            "--shard",
+            "0/2",
+            "--state",
+            "x.plstate",
+        ],
+        "was rendered without adaptive sampling",
+    );
+    resume(
+        &["--resume", "a.plstate", "--adaptive", "0.2"],
+        "--adaptive 0.2 differs from the resumed state's 0.1",
+    );
+    resume(
+        &[
+            "--resume",
+            "a.plstate",
+            "--adaptive",
+            "0.1",
+            "--adaptive-min",
+            "64",
+        ],
+        "--adaptive-min 64 differs from the resumed state's 32",
+    );
+    resume(
+        &[
+            "--resume",
+            "s0.plstate",
+            "--adaptive",
+            "0.1",
+            "--shard",
+            "0/2",
+            "--state",
+            "x.plstate",
+        ],
+        "needs the merged state of the rounds so far",
+    );
+    // Parts of different adaptive renders do not merge.
+    ok(
+        &with(&[
+            "--spp",
+            "48",
+            "--adaptive",
+            "0.2",
+            "--shard",
+            "1/2",
+            "--state",
+            "t1.plstate",
+        ])
+        .iter()
+        .map(String::as_str)
+        .collect::<Vec<_>>(),
+        d,
+    );
+    fails(
+        &["merge", "s0.plstate", "t1.plstate", "-o", "m.exr"],
+        d,
+        "adaptive is 0.2, but s0.plstate has 0.1",
+    );
+}

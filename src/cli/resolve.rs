@@ -280,8 +280,10 @@ pub(super) fn choose(args: &RenderArgs, saved: Option<&StateHeader>) -> Result<C
     let seed_text = saved.map(|h| h.seed.to_string());
     let seed = pick("--seed", args.seed, seed_text.as_deref(), || 0)?;
     let layers = pick("--aov", args.layers, setting("layers"), || LayerSet::NONE)?;
-    let error_groups = choose_error_groups(args, layers, saved)?;
+    // The adaptive setting first: a uniform state asked for it has the wrong groups too,
+    // but the setting is what the user got wrong.
     let adaptive = choose_adaptive(args, saved)?;
+    let error_groups = choose_error_groups(args, layers, saved)?;
 
     Ok(Chosen {
         strategy,

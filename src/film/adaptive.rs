@@ -84,7 +84,7 @@ impl AdaptiveRule {
 
     /// True if a decision falls before pass `pass`.
     pub fn is_boundary(&self, pass: u32) -> bool {
-        pass >= self.min_passes && (pass - self.min_passes) % self.every == 0
+        pass >= self.min_passes && (pass - self.min_passes).is_multiple_of(self.every)
     }
 
     /// The first decision after pass `pass` (the end of the round `pass` is in).
@@ -125,7 +125,7 @@ impl AdaptiveRule {
                 .ok_or_else(|| format!("{k} '{v}' is not a positive pass count"))
         };
         let (min_passes, every) = (num(ADAPTIVE_MIN_KEY)?, num(ADAPTIVE_EVERY_KEY)?);
-        if every != ADAPTIVE_EVERY || min_passes % every != 0 {
+        if every != ADAPTIVE_EVERY || !min_passes.is_multiple_of(every) {
             return Err(format!(
                 "adaptive schedule {min_passes} + every {every} passes is not one this pathlight renders (every {ADAPTIVE_EVERY}, from a multiple of it)"
             ));
