@@ -33,7 +33,8 @@ fn stats_parse_and_match_the_summary_line() {
     let text = std::fs::read_to_string(d.path().join("s.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(v["schema"], "pathlight-render-stats");
-    assert_eq!(v["version"], 4);
+    assert_eq!(v["version"], 5);
+    assert!(v["adaptive"].is_null(), "no adaptive sampling asked");
     assert_eq!(v["scene"]["path"], "bundled");
     assert_eq!(v["scene"]["triangles"], 84 + 1896 + 3674);
     assert_eq!(v["scene"]["lights"], 1);
