@@ -4,6 +4,14 @@
 # An example only: it is not tested (CI tests the Slurm path, scripts/slurm/).
 # The image must hold the pathlight binary and the scene; the volume must be shared
 # (ReadWriteMany) between the pods.
+# An adaptive render (--adaptive T, docs/adaptive.md) runs in rounds: round 0 is this Job
+# with `--adaptive T` added (its shards split the minimum passes), then a merge Job
+# (`pathlight merge /shards/shard-*.plstate --state /shards/merged-0.plstate`); round R
+# is this Job again with the render line
+#   pathlight render --resume /shards/merged-(R-1).plstate --adaptive T --shard auto \
+#     --shard-count 16 --state /shards/round-R-$JOB_COMPLETION_INDEX.plstate
+# and its merge adds merged-(R-1) to the round's states. A driver (or an Argo workflow)
+# starts them in order; a round of a complete render writes nothing and succeeds.
 apiVersion: batch/v1
 kind: Job
 metadata:
