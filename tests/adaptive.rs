@@ -142,14 +142,16 @@ fn lit_object(w: u32, h: u32) -> Scene {
 /// (its camera rays, as counted above), rounded up to whole passes. Summed over two
 /// seeds, so one lucky image does not decide.
 fn equal_cost(scene: &Scene, t: f64) -> (f64, f64) {
+    equal_cost_with(scene, AdaptiveRule::new(t, None))
+}
+
+/// [`equal_cost`] with any rule.
+fn equal_cost_with(scene: &Scene, rule: AdaptiveRule) -> (f64, f64) {
     let reference = render_with(scene, &settings(2048, 99, None)).film.mean();
     let pixels = u64::from(scene.width * scene.height);
     let (mut adaptive, mut uniform) = (0.0, 0.0);
     for seed in 0..2 {
-        let a = render_with(
-            scene,
-            &settings(1024, seed, Some(AdaptiveRule::new(t, None))),
-        );
+        let a = render_with(scene, &settings(1024, seed, Some(rule)));
         let spent = a.film.pixel_passes_total();
         let passes = spent.div_ceil(pixels) as u32;
         let u = render_with(scene, &settings(passes, seed, None));
@@ -688,4 +690,29 @@ fn bad_adaptive_input_gets_one_line_and_writes_nothing() {
         d,
         "adaptive is 0.2, but s0.plstate has 0.1",
     );
+}
+
+/// The minimum passes, Cycles' rule against others: `cargo test --release --test adaptive
+/// min_passes -- --ignored --nocapture` (docs/adaptive.md).
+#[test]
+#[ignore]
+fn min_passes_rules() {
+    for (name, scene, t) in [
+        ("lit object 48x36", lit_object(48, 36), 0.01),
+        ("doorway 40x30", doorway(40, 30), 0.1),
+    ] {
+        let cycles = AdaptiveRule::cycles_min(t);
+        for min in [16, 32, 64, 128] {
+            let (a, u) = equal_cost_with(&scene, AdaptiveRule::new(t, Some(min)));
+            let tag = if AdaptiveRule::new(t, Some(cycles)).min_passes == min {
+                " (Cycles' rule)"
+            } else {
+                ""
+            };
+            println!(
+                "{name} T {t} min {min}{tag}: adaptive / uniform at equal cost {:.3}",
+                a / u
+            );
+        }
+    }
 }
