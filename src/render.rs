@@ -212,9 +212,10 @@ pub fn render_into(
                 work = ActiveRows::of(&film);
             }
             rounds.push((pass, film.active_count()));
-            if film.active_count() == 0 {
-                break;
-            }
+        }
+        // Every pixel stopped (here, or in the state this render resumes).
+        if film.active_count() == 0 {
+            break;
         }
         let t0 = Instant::now();
         let n = work.pixels.len();

@@ -402,7 +402,17 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             rays.bounce,
             rays.shadow,
             rays.total() as f64 / secs.max(1e-9) / 1e6,
-            error_summary(&out.film, error),
+            match adaptive {
+                Some(a) => format!(
+                    "{}; adaptive {}: {} of {pixels} pixels active, {:.1} % of the uniform passes' pixel-passes",
+                    error_summary(&out.film, error),
+                    a.threshold,
+                    out.film.active_count(),
+                    100.0 * out.film.pixel_passes_total() as f64
+                        / (u64::from(passes) * pixels).max(1) as f64
+                ),
+                None => error_summary(&out.film, error),
+            },
             out.film.dropped(),
             rays.below_surface,
             if names.is_empty() {
