@@ -16,9 +16,10 @@
 //! a batch as it answers single rays (obvhs, brute) the two loops give the same image bit
 //! for bit; Embree's packet kernels may round a rare ray at a triangle edge differently
 //! (`tests/wavefront.rs` checks both, for every strategy, sampler, roulette and layer).
-//! A batch is a function of (row, pass) alone, never of the thread or of the passes
-//! before it, so shards, merges and resumes keep their bits; the loop is recorded in the
-//! state with the other image settings.
+//! A batch is a function of (row, pass) alone — and, under adaptive sampling, of the
+//! row's active columns, which the film decides at fixed passes — never of the thread,
+//! so shards, merges and resumes keep their bits; the loop is recorded in the state with
+//! the other image settings.
 //!
 //! [`Accel::intersect_batch`]: crate::accel::Accel::intersect_batch
 //! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
