@@ -421,9 +421,11 @@ pub fn stage_profile(
     let wavefront = Wavefront::new(&tracer);
     let mut times = StageTimes::default();
     let mut row = vec![crate::math::Vec3::ZERO; scene.width as usize];
+    let columns: Vec<u32> = (0..scene.width).collect();
     for pass in 0..passes {
         for y in 0..scene.height {
-            wavefront.render_row_timed::<SobolSampler>(y, pass, seed, &mut row, &mut times);
+            wavefront
+                .render_row_timed::<SobolSampler>(y, &columns, pass, seed, &mut row, &mut times);
         }
     }
     black_box(&row);

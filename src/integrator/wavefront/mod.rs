@@ -16,9 +16,10 @@
 //! a batch as it answers single rays (obvhs, brute) the two loops give the same image bit
 //! for bit; Embree's packet kernels may round a rare ray at a triangle edge differently
 //! (`tests/wavefront.rs` checks both, for every strategy, sampler, roulette and layer).
-//! A batch is a function of (row, pass) alone, never of the thread or of the passes
-//! before it, so shards, merges and resumes keep their bits; the loop is recorded in the
-//! state with the other image settings.
+//! A batch is a function of (row, pass) alone — and, under adaptive sampling, of the
+//! row's active columns, which the film decides at fixed passes — never of the thread,
+//! so shards, merges and resumes keep their bits; the loop is recorded in the state with
+//! the other image settings.
 //!
 //! [`Accel::intersect_batch`]: crate::accel::Accel::intersect_batch
 //! [`Accel::occluded_batch`]: crate::accel::Accel::occluded_batch
@@ -109,15 +110,18 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         Wavefront { tracer }
     }
 
-    /// One radiance sample for every pixel of row `y` (0 = bottom) in `pass`, into
-    /// `radiance` (the row); with `surfaces`, each pixel's first visible surface too
-    /// ([`SurfaceSample::MISS`] where the camera ray misses). Returns the rays traced.
+    /// One radiance sample for each pixel of row `y` (0 = bottom) at the given `columns`
+    /// (all of them, or the pixels adaptive sampling keeps active) in `pass`, into
+    /// `radiance` (one slot per column, in order); with `surfaces`, each pixel's first
+    /// visible surface too ([`SurfaceSample::MISS`] where the camera ray misses). Returns
+    /// the rays traced.
     ///
     /// The stages run compiled for the widest instruction set the lanes use on this
     /// machine ([`with_widest_isa`]); the image is the same bits on any.
     pub fn render_row<S: Sampler + 'static>(
         &self,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -125,7 +129,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_row_stages::<S>(y, pass, seed, radiance, surfaces),
+            || self.render_row_stages::<S>(y, columns, pass, seed, radiance, surfaces),
         )
     }
 
@@ -134,6 +138,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     pub fn render_row_timed<S: Sampler + 'static>(
         &self,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -143,7 +148,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             #[inline(always)]
             || {
                 with_scratch(|scratch: &mut Scratch<S>| {
-                    self.render_row_in(scratch, times, y, pass, seed, radiance, None)
+                    self.render_row_in(scratch, times, y, columns, pass, seed, radiance, None)
                 })
             },
         )
@@ -154,6 +159,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     fn render_row_stages<S: Sampler + 'static>(
         &self,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -162,7 +168,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         with_scratch(
             #[inline(always)]
             |scratch: &mut Scratch<S>| {
-                self.render_row_in(scratch, &mut (), y, pass, seed, radiance, surfaces)
+                self.render_row_in(scratch, &mut (), y, columns, pass, seed, radiance, surfaces)
             },
         )
     }
@@ -175,6 +181,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         scratch: &mut Scratch<S>,
         clock: &mut impl StageClock,
         y: u32,
+        columns: &[u32],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -184,14 +191,15 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let scene = t.scene;
         let mut counts = RayCounts::default();
         let n = radiance.len();
+        assert_eq!(columns.len(), n, "a radiance slot per column");
         let Scratch { paths, shadows } = scratch;
         clock.start();
 
         // Camera rays, and their closest hits in coherent packets.
         let camera = scene.camera.raster(scene.width, scene.height);
-        for x in 0..n as u32 {
+        for (slot, &x) in columns.iter().enumerate() {
             let (sampler, ray) = camera_sample::<S>(&camera, scene.width, seed, x, y, pass);
-            paths.pixel.push(x);
+            paths.pixel.push(slot as u32);
             paths.sampler.push(sampler);
             paths.ray.push(ray);
             paths.hit.push(None);
@@ -457,10 +465,12 @@ mod tests {
                 for pass in 0..2 {
                     for y in (0..scene.height).step_by(5) {
                         let w = scene.width as usize;
+                        let xs: Vec<u32> = (0..scene.width).collect();
                         let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
-                        let ca = wavefront.render_row::<SobolSampler>(y, pass, 3, &mut a, None);
-                        let cb =
-                            wavefront.render_row_stages::<SobolSampler>(y, pass, 3, &mut b, None);
+                        let ca =
+                            wavefront.render_row::<SobolSampler>(y, &xs, pass, 3, &mut a, None);
+                        let cb = wavefront
+                            .render_row_stages::<SobolSampler>(y, &xs, pass, 3, &mut b, None);
                         let bits = |v: &[Vec3]| -> Vec<u32> {
                             v.iter()
                                 .flat_map(|c| c.to_array().map(f32::to_bits))

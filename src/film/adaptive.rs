@@ -1,0 +1,330 @@
+//! Adaptive sampling's stopping rule (`render --adaptive T`): at fixed pass boundaries,
+//! the pixels whose pooled relative error is at most `T` stop, as a pure function of the
+//! film, so a render, its shards, merges and resumes decide alike.
+//!
+//! - **Schedule.** Every pixel first gets [`AdaptiveRule::min_passes`] passes (Cycles'
+//!   rule `max(4, ⌈16 / T^0.3⌉)`, rounded up to a whole round); after that a decision
+//!   falls every [`ADAPTIVE_EVERY`] passes (16: four passes of each of the 4 error groups,
+//!   so the groups stay equal). A pixel's passes stay consecutive (`0..stop`), so the
+//!   Sobol sampler keeps its stratification per pixel.
+//! - **Statistic.** One pixel's estimate (the spread of its 4 group means) has 3 degrees of
+//!   freedom: stopping on it alone stops pixels whose estimate is low by chance, and those
+//!   are the pixels whose rare bright samples have not come yet — a dark bias. The rule
+//!   pools the 3×3 window around the pixel: `e² = mean_j v_j / (L_j² + f²)`, `v_j` the
+//!   estimated variance of pixel `j`'s mean luminance, `L_j` its mean luminance, over the
+//!   window (clipped at the image's edge), about 24 degrees of freedom. The mean of the
+//!   pixels' relative variances, not the ratio of their sums: in the ratio a light seen
+//!   directly (no variance, a huge `L²`) swamps its noisy edge pixels, which then stop at
+//!   the minimum with the largest absolute errors of the image.
+//! - **Leaving the pixel out.** Pixel `i`'s stop is decided on its neighbours' windows
+//!   *without `i`*, so it depends on the other pixels' samples, not on its own: with `i`
+//!   in, the pixels whose samples happen to be low (their spread is low too) stop first, a
+//!   bias of −2.3e-4 relative on the analytic scene (7.6σ; docs/adaptive.md). The price:
+//!   a lone noisy pixel among quiet ones is not seen.
+//! - **Dark pixels.** `f` is 0.1 in luminance ([`ADAPTIVE_FLOOR`], 1 being the display's
+//!   white): a pixel much darker than that is held to an absolute error of `T·f` rather
+//!   than a relative one, which would spend the most passes where the error is least
+//!   visible — a dark pixel's error is seen against the display's black, not against its
+//!   own value. `e²` is then, pixel by pixel, the term of the relative error the renders
+//!   are judged by, `mean((a − r)² / (r² + 0.01))`. Cycles divides by `sqrt(I)` (an
+//!   absolute floor too, in between relative and absolute for every pixel). A floor
+//!   relative to the image's mean luminance was tried first and dropped: on a lit object
+//!   on black the background drags the mean down, the floor with it, and the render
+//!   spends its passes on the shadows the metric (and the eye) hardly sees (at equal
+//!   cost 1.06× uniform's error against 0.57× with this floor).
+//! - **Neighbours.** A pixel stays active while a pixel of its 3×3 window is active and
+//!   unconverged (Cycles' filter). A stopped pixel never starts again (its passes would no
+//!   longer be consecutive).
+
+use super::estimate::LUMINANCE;
+use super::{Film, MAX_ERROR_GROUPS, QUANTUM};
+
+/// Passes between two decisions (four of each error group).
+pub const ADAPTIVE_EVERY: u32 = 16;
+
+/// The floor `f` of the denominator `L² + f²`, in luminance (1: the display's white).
+pub const ADAPTIVE_FLOOR: f64 = 0.1;
+
+/// The settings keys that record the schedule in a state header.
+pub const ADAPTIVE_KEY: &str = "adaptive";
+/// The settings key of the minimum passes.
+pub const ADAPTIVE_MIN_KEY: &str = "adaptive_min";
+/// The settings key of the passes between decisions.
+pub const ADAPTIVE_EVERY_KEY: &str = "adaptive_every";
+
+/// When and on what adaptive sampling stops pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveRule {
+    /// The pooled relative error at which a pixel stops.
+    pub threshold: f64,
+    /// Passes every pixel gets before the first decision (a multiple of `every`).
+    pub min_passes: u32,
+    /// Passes between decisions.
+    pub every: u32,
+}
+
+impl AdaptiveRule {
+    /// The rule for `threshold` with `min_passes` (default: Cycles' rule), rounded up to
+    /// a whole number of rounds of [`ADAPTIVE_EVERY`] passes.
+    pub fn new(threshold: f64, min_passes: Option<u32>) -> AdaptiveRule {
+        let every = ADAPTIVE_EVERY;
+        let min = min_passes.unwrap_or_else(|| Self::cycles_min(threshold));
+        AdaptiveRule {
+            threshold,
+            min_passes: min.max(1).div_ceil(every).saturating_mul(every),
+            every,
+        }
+    }
+
+    /// Cycles' minimum: `max(4, ⌈16 / T^0.3⌉)`.
+    pub fn cycles_min(threshold: f64) -> u32 {
+        let m = (16.0 / threshold.powf(0.3)).ceil();
+        (m.min(f64::from(u32::MAX / 2)) as u32).max(4)
+    }
+
+    /// True if a decision falls before pass `pass`.
+    pub fn is_boundary(&self, pass: u32) -> bool {
+        pass >= self.min_passes && (pass - self.min_passes).is_multiple_of(self.every)
+    }
+
+    /// The first decision after pass `pass` (the end of the round `pass` is in).
+    pub fn next_boundary(&self, pass: u32) -> u32 {
+        if pass < self.min_passes {
+            self.min_passes
+        } else {
+            pass.saturating_add(self.every - (pass - self.min_passes) % self.every)
+        }
+    }
+
+    /// The state header's settings of the rule.
+    pub fn settings(&self) -> [(&'static str, String); 3] {
+        [
+            (ADAPTIVE_KEY, self.threshold.to_string()),
+            (ADAPTIVE_MIN_KEY, self.min_passes.to_string()),
+            (ADAPTIVE_EVERY_KEY, self.every.to_string()),
+        ]
+    }
+
+    /// The rule a state header's settings record, `Ok(None)` for a uniform render.
+    pub fn from_settings(
+        get: impl Fn(&str) -> Option<String>,
+    ) -> Result<Option<AdaptiveRule>, String> {
+        let Some(t) = get(ADAPTIVE_KEY) else {
+            return Ok(None);
+        };
+        let threshold: f64 = t
+            .parse()
+            .ok()
+            .filter(|t: &f64| t.is_finite() && *t > 0.0)
+            .ok_or_else(|| format!("adaptive threshold '{t}' is not a positive number"))?;
+        let num = |k: &str| -> Result<u32, String> {
+            let v = get(k).ok_or_else(|| format!("{ADAPTIVE_KEY} without {k}"))?;
+            v.parse()
+                .ok()
+                .filter(|&n: &u32| n > 0)
+                .ok_or_else(|| format!("{k} '{v}' is not a positive pass count"))
+        };
+        let (min_passes, every) = (num(ADAPTIVE_MIN_KEY)?, num(ADAPTIVE_EVERY_KEY)?);
+        if every != ADAPTIVE_EVERY || !min_passes.is_multiple_of(every) {
+            return Err(format!(
+                "adaptive schedule {min_passes} + every {every} passes is not one this pathlight renders (every {ADAPTIVE_EVERY}, from a multiple of it)"
+            ));
+        }
+        Ok(Some(AdaptiveRule {
+            threshold,
+            min_passes,
+            every,
+        }))
+    }
+}
+
+impl Film {
+    /// Per pixel, film order (row 0 first): the variance of the mean luminance (`None`
+    /// before two groups hold samples) and the denominator term `L² + f²`.
+    fn luminance_terms(&self) -> Vec<(Option<f64>, f64)> {
+        let (w, h) = (self.width(), self.height());
+        let k = self.groups.count();
+        // Top row first: the mean luminance and the variance of its mean.
+        let stats: Vec<(f64, Option<f64>)> = self.top_row_first(|i, n| {
+            let g = self.pixel_sums(i);
+            let lum: [f64; MAX_ERROR_GROUPS] = std::array::from_fn(|j| {
+                g.get(j).map_or(0.0, |s| {
+                    (0..3).map(|c| LUMINANCE[c] * s[c] as f64).sum::<f64>() * QUANTUM
+                })
+            });
+            let samples: u64 = n.iter().sum();
+            let mean = lum.iter().sum::<f64>() / samples.max(1) as f64;
+            (mean, super::estimate::variance_of_mean(&lum[..k], n))
+        });
+        let f2 = ADAPTIVE_FLOOR * ADAPTIVE_FLOOR;
+        let mut out = vec![(None, 0.0); w * h];
+        for row in 0..h {
+            for x in 0..w {
+                let (l, v) = stats[row * w + x];
+                out[(h - 1 - row) * w + x] = (v, l * l + f2);
+            }
+        }
+        out
+    }
+
+    /// The decision of `rule` before pass `pass` (a boundary, with the film holding passes
+    /// `0..pass`): stops every active pixel `i` none of whose 3×3 window is an active
+    /// pixel `j` whose pooled error, over `j`'s window without `i`, is above the
+    /// threshold. Leaving `i` out makes its stop a function of the other pixels' samples
+    /// (see the module doc). Returns how many pixels stopped; deciding twice at one
+    /// boundary stops no more.
+    pub fn adaptive_stop(&mut self, rule: &AdaptiveRule, pass: u32) -> usize {
+        let (w, h) = (self.width(), self.height());
+        let terms = self.luminance_terms();
+        let window = |i: usize| {
+            let (x, y) = (i % w, i / w);
+            (y.saturating_sub(1)..(y + 2).min(h))
+                .flat_map(move |r| (x.saturating_sub(1)..(x + 2).min(w)).map(move |c| r * w + c))
+        };
+        // Each pixel's relative variance `v / (L² + f²)`, and each window's sum of them
+        // with how many pixels it has and how many of them have no estimate.
+        let rel: Vec<Option<f64>> = terms.iter().map(|&(v, d)| v.map(|v| v / d)).collect();
+        let sums: Vec<(f64, u32, u32)> = (0..w * h)
+            .map(|j| {
+                window(j).fold((0.0, 0, 0), |(s, n, u), q| match rel[q] {
+                    Some(r) => (s + r, n + 1, u),
+                    None => (s, n + 1, u + 1),
+                })
+            })
+            .collect();
+        let open = |j: usize, i: usize| -> bool {
+            if !self.is_active(j) {
+                return false;
+            }
+            let (mut s, mut n, mut u) = sums[j];
+            n -= 1;
+            match rel[i] {
+                Some(r) => s -= r,
+                None => u -= 1,
+            }
+            // Rounding can leave a hair below 0 of a window whose variance is i's.
+            let s = s.max(0.0);
+            // A window with no estimate, or only i, is not known to have converged; one
+            // whose other pixels have no variance (black, or a light seen) has.
+            u > 0 || n == 0 || (s / f64::from(n)).sqrt() > rule.threshold
+        };
+        let stop: Vec<usize> = (0..w * h)
+            .filter(|&i| self.is_active(i) && !window(i).any(|j| open(j, i)))
+            .collect();
+        self.stop_pixels(pass, stop)
+    }
+
+    /// The `samples` layer: each pixel's passes (top row first, the count in every
+    /// channel).
+    pub fn samples_image(&self) -> super::Image {
+        let data = self.top_row_first(|i, _| [self.pixel_passes(i) as f32; 3]);
+        self.image(data)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::film::ErrorGroups;
+    use crate::math::Vec3;
+
+    #[test]
+    fn the_schedule_follows_cycles_and_whole_rounds() {
+        // 16 / 0.01^0.3 = 63.7 → 64; 16 / 0.1^0.3 = 31.9 → 32.
+        assert_eq!(AdaptiveRule::cycles_min(0.01), 64);
+        assert_eq!(AdaptiveRule::cycles_min(0.1), 32);
+        assert_eq!(AdaptiveRule::cycles_min(1e9), 4);
+        let r = AdaptiveRule::new(0.05, None);
+        // 16 / 0.05^0.3 = 39.3 → 40 → 48.
+        assert_eq!((r.min_passes, r.every), (48, 16));
+        assert!(!r.is_boundary(32) && r.is_boundary(48) && r.is_boundary(64));
+        assert!(!r.is_boundary(56));
+        assert_eq!(r.next_boundary(0), 48);
+        assert_eq!(r.next_boundary(48), 64);
+        assert_eq!(r.next_boundary(50), 64);
+        assert_eq!(AdaptiveRule::new(0.05, Some(1)).min_passes, 16);
+        let get = |k: &str| {
+            r.settings()
+                .into_iter()
+                .find(|(n, _)| *n == k)
+                .map(|(_, v)| v)
+        };
+        assert_eq!(AdaptiveRule::from_settings(get), Ok(Some(r)));
+        assert_eq!(AdaptiveRule::from_settings(|_| None), Ok(None));
+        let bad = |k: &str| (k == ADAPTIVE_KEY).then(|| "-1".to_string());
+        assert!(AdaptiveRule::from_settings(bad).is_err());
+    }
+
+    /// A 6×1 film whose pixels in `noisy` alternate 0, 2 over the passes and the rest
+    /// are constant.
+    fn film_with_noisy(noisy: &[usize], passes: u32) -> Film {
+        let mut film = Film::with_layout(6, 1, false, ErrorGroups::Four);
+        for p in 0..passes {
+            let row: Vec<Vec3> = (0..6)
+                .map(|i| match noisy.contains(&i) {
+                    true => Vec3::splat(if p % 2 == 0 { 0.0 } else { 2.0 }),
+                    false => Vec3::ONE,
+                })
+                .collect();
+            film.add_pass(p, &row, None);
+        }
+        film
+    }
+
+    #[test]
+    fn converged_pixels_stop_and_the_neighbours_of_noisy_ones_stay() {
+        // Pixels 0 and 1 alternate 0, 2 (groups 0, 2 see 0 and 1, 3 see 2: an estimate
+        // far from 0); 2..5 have no variance. Pixel 0's pooled error without itself is
+        // pixel 1's, and the other way round: both stay. 2 stays beside 1, whose window
+        // without 2 holds 0 and 1; 3 beside 2, whose window without 3 holds 1; 4 and 5
+        // stop.
+        let mut film = film_with_noisy(&[0, 1], 16);
+        let rule = AdaptiveRule::new(0.01, Some(16));
+        assert_eq!(film.adaptive_stop(&rule, 16), 2);
+        let active: Vec<bool> = (0..6).map(|i| film.is_active(i)).collect();
+        assert_eq!(active, [true, true, true, true, false, false]);
+        assert_eq!(film.active_count(), 4);
+        // The same decision again stops nothing more.
+        assert_eq!(film.adaptive_stop(&rule, 16), 0);
+        let pixels = [0, 1, 2, 3];
+        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 4], None);
+        assert_eq!(
+            (0..6).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
+            [17, 17, 17, 17, 16, 16]
+        );
+        assert_eq!(film.pixel_passes_total(), 17 * 4 + 16 * 2);
+        // Each pixel's mean is over its own passes.
+        let mean = film.mean();
+        assert_eq!(mean.data[5], [1.0; 3]);
+        assert!((mean.data[0][0] - 17.0 / 17.0).abs() < 1e-6);
+        assert_eq!(film.samples_image().data[1], [17.0; 3]);
+        // The price of leaving a pixel out of its own statistic: a lone noisy pixel among
+        // quiet ones is not seen, and stops with them.
+        let mut lone = film_with_noisy(&[0], 16);
+        lone.adaptive_stop(&rule, 16);
+        assert!(!lone.is_active(0) && lone.is_active(1) && lone.is_active(2));
+    }
+
+    #[test]
+    fn a_threshold_that_stops_nothing_keeps_the_uniform_film() {
+        // Every pixel noisy: at a threshold of 1e-300 none converges, and the film stays
+        // the uniform one, with no per-pixel stops at all.
+        let mut film = Film::with_layout(3, 2, false, ErrorGroups::Four);
+        for p in 0..16 {
+            film.add_pass(p, &[Vec3::splat((p % 3) as f32); 6], None);
+        }
+        let before = film.clone();
+        assert_eq!(
+            film.adaptive_stop(&AdaptiveRule::new(1e-300, Some(16)), 16),
+            0
+        );
+        assert!(!film.has_stops() && film.active_count() == 6);
+        assert_eq!(film.mean(), before.mean());
+        // A threshold of 1e300 stops all of them.
+        assert_eq!(
+            film.adaptive_stop(&AdaptiveRule::new(1e300, Some(16)), 16),
+            6
+        );
+        assert_eq!(film.active_count(), 0);
+    }
+}
