@@ -8,7 +8,7 @@
 use super::microfacet::{ggx_d, ggx_g1, ggx_pdf, ggx_sample_visible, mirror};
 use super::{
     Distribution, SurfaceBrdf, cosine_hemisphere, glossy_eval, glossy_pdf, lambertian_eval,
-    lambertian_pdf,
+    lambertian_pdf, lambertian_sample,
 };
 use crate::lanes::{Basis, F8, M8, Mask, Real, V3};
 use crate::math::Vec3;
@@ -90,10 +90,10 @@ impl BrdfLanes {
     /// the direction).
     #[inline(always)]
     pub fn sample<S: Sampler>(&self, n: V3<F8>, wo: V3<F8>, samplers: &mut [S; 8]) -> V3<F8> {
-        let frame = Basis::from_z(n);
         if !self.glossy.any() {
-            return frame.to_world(cosine_hemisphere(S::next_2d_x8(samplers)));
+            return lambertian_sample(n, S::next_2d_x8(samplers));
         }
+        let frame = Basis::from_z(n);
         let one = F8::splat(1.0);
         let two_lobes = self.glossy & !self.p_specular.ge(one);
         let choice = S::next_1d_x8_where(samplers, two_lobes);

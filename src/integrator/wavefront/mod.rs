@@ -129,7 +129,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_row_stages::<S>(y, columns, pass, seed, radiance, surfaces),
+            || self.render_row_stages::<S>(&mut (), y, columns, pass, seed, radiance, surfaces),
         )
     }
 
@@ -146,18 +146,16 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || {
-                with_scratch(|scratch: &mut Scratch<S>| {
-                    self.render_row_in(scratch, times, y, columns, pass, seed, radiance, None)
-                })
-            },
+            || self.render_row_stages::<S>(times, y, columns, pass, seed, radiance, None),
         )
     }
 
-    /// [`Self::render_row`], the stages.
+    /// [`Self::render_row`], the stages, reporting to `clock`, in this thread's arrays.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn render_row_stages<S: Sampler + 'static>(
         &self,
+        clock: &mut impl StageClock,
         y: u32,
         columns: &[u32],
         pass: u32,
@@ -168,7 +166,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         with_scratch(
             #[inline(always)]
             |scratch: &mut Scratch<S>| {
-                self.render_row_in(scratch, &mut (), y, columns, pass, seed, radiance, surfaces)
+                self.render_row_in(scratch, clock, y, columns, pass, seed, radiance, surfaces)
             },
         )
     }
@@ -469,8 +467,15 @@ mod tests {
                         let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
                         let ca =
                             wavefront.render_row::<SobolSampler>(y, &xs, pass, 3, &mut a, None);
-                        let cb = wavefront
-                            .render_row_stages::<SobolSampler>(y, &xs, pass, 3, &mut b, None);
+                        let cb = wavefront.render_row_stages::<SobolSampler>(
+                            &mut (),
+                            y,
+                            &xs,
+                            pass,
+                            3,
+                            &mut b,
+                            None,
+                        );
                         let bits = |v: &[Vec3]| -> Vec<u32> {
                             v.iter()
                                 .flat_map(|c| c.to_array().map(f32::to_bits))
