@@ -102,12 +102,14 @@ fn vector_helpers_give_the_scalar_bits() {
             let (vs, us) = (v.lane(i), u.lane(i));
             let (s, c) = sin_cos_2pi(unit.0[i]);
             assert!(same(s8.0[i], s) && same(c8.0[i], c));
-            let o = crate::math::offset_ray_origin(vs, us.normalize());
-            let f = crate::math::Frame::from_z(vs.normalize());
+            // Independent scalar references, written with glam: the offset (its ULP
+            // count rounded to nearest) and Duff et al.'s frame.
+            let o = reference_offset(vs, us.normalize());
+            let (fx, fy) = reference_frame(vs.normalize());
             for (l, r) in [
                 (o8.lane(i), o),
-                (b8.x.lane(i), f.x),
-                (b8.y.lane(i), f.y),
+                (b8.x.lane(i), fx),
+                (b8.y.lane(i), fy),
                 ((v.cross(u)).lane(i), vs.cross(us)),
                 (v.normalize().lane(i), vs.normalize()),
             ] {
@@ -120,5 +122,34 @@ fn vector_helpers_give_the_scalar_bits() {
             assert!(same(v.max_element().0[i], vs.max_element()));
         }
     }
-    let _ = Vec3::ZERO;
+}
+
+/// The Wächter–Binder offset of `p` along unit `n`, the ULP count rounded to nearest.
+fn reference_offset(p: Vec3, n: Vec3) -> Vec3 {
+    let bump = |c: f32, n: f32| {
+        let o = (256.0 * n).round_ties_even() as i32;
+        let bits = c.to_bits() as i32;
+        let moved = f32::from_bits(if c < 0.0 {
+            bits.wrapping_sub(o)
+        } else {
+            bits.wrapping_add(o)
+        } as u32);
+        if c.abs() < 1.0 / 32.0 {
+            c + n / 65536.0
+        } else {
+            moved
+        }
+    };
+    Vec3::new(bump(p.x, n.x), bump(p.y, n.y), bump(p.z, n.z))
+}
+
+/// The x and y axes of Duff et al.'s frame about unit `n`.
+fn reference_frame(n: Vec3) -> (Vec3, Vec3) {
+    let sign = 1.0f32.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        Vec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        Vec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
 }
