@@ -55,7 +55,16 @@ def main():
     ap.add_argument("--pathlight-arg", action="append", default=[],
                     help="an extra argument for pathlight render (repeatable), e.g. "
                     "--pathlight-arg=--sampler --pathlight-arg=independent")
-    ap.add_argument("--variant", default="scalar_rgb")
+    ap.add_argument("--variant", default="scalar_rgb",
+                    help="Mitsuba's variant (llvm_ad_rgb runs its paths in SIMD lanes; it needs "
+                    "an LLVM library, e.g. DRJIT_LIBLLVM_PATH=/usr/lib/x86_64-linux-gnu/"
+                    "libLLVM-19.so)")
+    ap.add_argument("--mitsuba-rr-depth", type=int, default=3,
+                    help="Mitsuba's rr_depth for the compared renders (default 3, pathlight's "
+                    "first roulette; Mitsuba's own default is 5)")
+    ap.add_argument("--mitsuba-sampler", default="independent",
+                    help="Mitsuba's sampler for the compared renders (multijitter, stratified, "
+                    "...; the reference keeps independent)")
     args = ap.parse_args()
 
     if not os.access(args.pathlight, os.X_OK):
@@ -64,19 +73,24 @@ def main():
     scene = scn.parse(args.scene)
     w, h = args.width or scene.width, args.height or scene.height
     try:
-        mdict = lambda spp: to_mitsuba.scene_dict(scene, mi, spp, w, h)  # noqa: E731
-        mdict(1)
+        mdict = lambda spp, sampler="independent", rr=3: to_mitsuba.scene_dict(  # noqa: E731
+            scene, mi, spp, w, h, rr_depth=rr, sampler=sampler)
+        mdict(1, args.mitsuba_sampler, args.mitsuba_rr_depth)
     except to_mitsuba.Unsupported as e:
         sys.exit(f"peer-compare: {e}")
     print(f"{args.scene}: {w}x{h}, {args.spp} passes x {args.seeds} seeds per renderer, "
-          f"threads {args.threads or 'all'}; mitsuba {mi.__version__} ({args.variant}), "
+          f"threads {args.threads or 'all'}; mitsuba {mi.__version__} ({args.variant}, "
+          f"{args.mitsuba_sampler}, rr_depth {args.mitsuba_rr_depth}), "
           f"pathlight {args.pathlight}")
 
     # The two renderers take turns, seed by seed, so that other work on the machine
     # slows both alike.
     t0 = time.perf_counter()
-    loaded = mi.load_dict(mdict(args.spp))
+    loaded = mi.load_dict(mdict(args.spp, args.mitsuba_sampler, args.mitsuba_rr_depth))
     b_load = time.perf_counter() - t0
+    # One render apart, so that a JIT variant's kernel compilation (cached afterwards) is
+    # not timed.
+    renderers.mitsuba_render(None, args.spp, [10**6], args.threads, loaded=loaded)
     pl_render, a, a_wall, b, b_sec = [], [], [], [], []
     for seed in range(args.seeds):
         x, xs = renderers.pathlight(args.pathlight, args.scene, args.spp, [seed], args.threads, w,
@@ -113,8 +127,8 @@ def main():
             ref_what += f", saved to {args.save_reference}"
     print(f"reference: {ref_what}; its own RMSE {ref_rmse:.6f} (taken out in quadrature)")
     print()
-    print("| renderer | mean R G B | seconds (render) | RMSE | RMSE-ref | efficiency |")
-    print("|---|---|---:|---:|---:|---:|")
+    print("| renderer | mean R G B | seconds (render) | fastest | RMSE | RMSE-ref | efficiency |")
+    print("|---|---|---:|---:|---:|---:|---:|")
     for label, imgs, sec, note in (
         ("pathlight", a, pl_render, f"wall {np.mean(a_wall):.2f} s with start-up"),
         ("mitsuba", b, b_sec, f"scene load {b_load:.2f} s apart"),
@@ -124,15 +138,15 @@ def main():
         s = float(np.mean(sec))
         eff = 1.0 / (e2_net * s) if e2_net > 0 else float("inf")
         m = imgs.mean(axis=(0, 1, 2))
-        print(f"| {label} | {m[0]:.5f} {m[1]:.5f} {m[2]:.5f} | {s:.2f} | {np.sqrt(e2):.5f} | "
-              f"{np.sqrt(e2_net):.5f} | {eff:.0f} |")
-        print(f"|  ({note}) | | | | | |")
+        print(f"| {label} | {m[0]:.5f} {m[1]:.5f} {m[2]:.5f} | {s:.2f} | {min(sec):.2f} | "
+              f"{np.sqrt(e2):.5f} | {np.sqrt(e2_net):.5f} | {eff:.0f} |")
+        print(f"|  ({note}) | | | | | | |")
     rm = ref.mean(axis=(0, 1))
-    print(f"| reference | {rm[0]:.5f} {rm[1]:.5f} {rm[2]:.5f} | | | | |")
+    print(f"| reference | {rm[0]:.5f} {rm[1]:.5f} {rm[2]:.5f} | | | | | |")
     print()
     print("RMSE: one render against the reference, over every pixel and channel (root of the "
-          "mean over seeds of RMSE^2); efficiency = 1/((RMSE^2 - ref^2) * seconds), seconds of "
-          "one render without start-up and scene loading.")
+          "mean over seeds of RMSE^2); efficiency = 1/((RMSE^2 - ref^2) * seconds), seconds: the "
+          "mean of one render without start-up and scene loading (fastest: the least).")
     print()
     if args.seeds >= 2:
         r = stats.compare(a, b, block=args.block, alpha=1e-4)

@@ -153,11 +153,13 @@ def scene_dict(
     rr_depth: int = 3,
     kd_scale: dict | None = None,
     box_as: str = "rectangles",
+    sampler: str = "independent",
 ):
     """The Mitsuba scene dict. `width`/`height` override the image size (keeping the
     vertical field of view, as pathlight's --width/--height do). `kd_scale` maps a shape
     index to a factor on its kd (a planted error on the Mitsuba side; unused by the test,
-    which plants on the pathlight side)."""
+    which plants on the pathlight side). `sampler` is Mitsuba's sampler plugin (the
+    agreement test keeps `independent`; `multijitter` is its best for efficiency)."""
     T = mi.ScalarTransform4f
     w = width or scene.width
     h = height or scene.height
@@ -171,7 +173,7 @@ def scene_dict(
             "near_clip": 1e-3,
             "far_clip": 1e5,
             "to_world": T(camera_to_world(scene)),
-            "sampler": {"type": "independent", "sample_count": spp},
+            "sampler": {"type": sampler, "sample_count": spp},
             "film": {
                 "type": "hdrfilm",
                 "width": w,
