@@ -38,52 +38,82 @@ pub fn intersect_sphere(ray: &Ray, s: &Sphere) -> Option<f32> {
 /// Ray–capped-cylinder intersection: the side and the two end disks.
 /// Returns `t` and the part hit.
 pub fn intersect_cylinder(ray: &Ray, c: &Cylinder) -> Option<(f32, CylinderPart)> {
-    let len = c.axis.length();
-    if len.is_nan() || len <= 0.0 {
-        return None;
-    }
-    let a = c.axis / len;
-    let o = ray.origin - c.base;
-    let d = ray.dir;
-    let mut best: Option<(f32, CylinderPart)> = None;
-    let mut take = |t: f32, part: CylinderPart| {
-        if t >= ray.tmin && t < ray.tmax && best.is_none_or(|(bt, _)| t < bt) {
-            best = Some((t, part));
+    PreparedCylinder::new(c).intersect(ray)
+}
+
+/// A cylinder with its unit axis and length computed once, for backends that test it
+/// against many rays: [`PreparedCylinder::intersect`] is [`intersect_cylinder`] without
+/// the square root and divisions of the axis (the same values, so the same bits).
+#[derive(Clone, Copy, Debug)]
+pub struct PreparedCylinder {
+    base: Vec3,
+    radius: f32,
+    /// `|axis|`.
+    len: f32,
+    /// `axis / |axis|`.
+    a: Vec3,
+}
+
+impl PreparedCylinder {
+    /// `c` with its axis length and direction.
+    pub fn new(c: &Cylinder) -> Self {
+        let len = c.axis.length();
+        PreparedCylinder {
+            base: c.base,
+            radius: c.radius,
+            len,
+            a: c.axis / len,
         }
-    };
-    // Side: |(o + t d) − ((o + t d)·a) a|² = r², for 0 ≤ h ≤ len.
-    let od = o - o.dot(a) * a;
-    let dd = d - d.dot(a) * a;
-    let qa = dd.dot(dd);
-    if qa > 0.0 {
-        let qb = -od.dot(dd);
-        let perp = od + (qb / qa) * dd;
-        let disc = c.radius * c.radius - perp.dot(perp);
-        if disc >= 0.0 {
-            let qc = od.dot(od) - c.radius * c.radius;
-            let q = qb + qb.signum() * (qa * disc).sqrt();
-            if q != 0.0 {
-                for t in [qc / q, q / qa] {
-                    let h = (o + t * d).dot(a);
-                    if (0.0..=len).contains(&h) {
-                        take(t, CylinderPart::Side);
+    }
+
+    /// [`intersect_cylinder`] of this cylinder.
+    pub fn intersect(&self, ray: &Ray) -> Option<(f32, CylinderPart)> {
+        let (c, len, a) = (self, self.len, self.a);
+        if len.is_nan() || len <= 0.0 {
+            return None;
+        }
+        let o = ray.origin - c.base;
+        let d = ray.dir;
+        let mut best: Option<(f32, CylinderPart)> = None;
+        let mut take = |t: f32, part: CylinderPart| {
+            if t >= ray.tmin && t < ray.tmax && best.is_none_or(|(bt, _)| t < bt) {
+                best = Some((t, part));
+            }
+        };
+        // Side: |(o + t d) − ((o + t d)·a) a|² = r², for 0 ≤ h ≤ len.
+        let od = o - o.dot(a) * a;
+        let dd = d - d.dot(a) * a;
+        let qa = dd.dot(dd);
+        if qa > 0.0 {
+            let qb = -od.dot(dd);
+            let perp = od + (qb / qa) * dd;
+            let disc = c.radius * c.radius - perp.dot(perp);
+            if disc >= 0.0 {
+                let qc = od.dot(od) - c.radius * c.radius;
+                let q = qb + qb.signum() * (qa * disc).sqrt();
+                if q != 0.0 {
+                    for t in [qc / q, q / qa] {
+                        let h = (o + t * d).dot(a);
+                        if (0.0..=len).contains(&h) {
+                            take(t, CylinderPart::Side);
+                        }
                     }
                 }
             }
         }
-    }
-    // Caps: the planes h = 0 and h = len, inside radius r.
-    let dn = d.dot(a);
-    if dn != 0.0 {
-        for (h, part) in [(0.0, CylinderPart::Base), (len, CylinderPart::Top)] {
-            let t = (h - o.dot(a)) / dn;
-            let p = o + t * d - h * a;
-            if p.length_squared() <= c.radius * c.radius {
-                take(t, part);
+        // Caps: the planes h = 0 and h = len, inside radius r.
+        let dn = d.dot(a);
+        if dn != 0.0 {
+            for (h, part) in [(0.0, CylinderPart::Base), (len, CylinderPart::Top)] {
+                let t = (h - o.dot(a)) / dn;
+                let p = o + t * d - h * a;
+                if p.length_squared() <= c.radius * c.radius {
+                    take(t, part);
+                }
             }
         }
+        best
     }
-    best
 }
 
 /// A ray prepared for [`intersect_triangle_prepared`]: the shear that maps the ray

@@ -6,7 +6,7 @@
 //! owned (boxed) by the `EmbreeAccel`, which releases the Embree scene before it.
 
 use super::compat;
-use crate::accel::shapes;
+use crate::accel::shapes::{self, PreparedCylinder};
 use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, Sphere};
 use embree_sys as sys;
@@ -16,20 +16,17 @@ use std::ffi::c_void;
 #[derive(Clone, Copy, Debug)]
 pub enum UserShape {
     Sphere(Sphere),
-    Cylinder(Cylinder),
+    /// The cylinder, and the same prepared for the ray tests.
+    Cylinder(Cylinder, PreparedCylinder),
 }
 
 impl UserShape {
-    /// Closest hit in `[ray.tmin, ray.tmax)`: `t`, the hit's `prim` and the geometric
-    /// normal at the hit.
+    /// Closest hit in `[ray.tmin, ray.tmax)`: `t` and the hit's `prim`.
     #[inline]
-    fn intersect(&self, ray: &Ray) -> Option<(f32, u32, Vec3)> {
+    fn intersect(&self, ray: &Ray) -> Option<(f32, u32)> {
         match self {
-            UserShape::Sphere(s) => {
-                shapes::intersect_sphere(ray, s).map(|t| (t, 0, ray.at(t) - s.center))
-            }
-            UserShape::Cylinder(c) => shapes::intersect_cylinder(ray, c)
-                .map(|(t, part)| (t, part as u32, c.normal_at(ray.at(t), part))),
+            UserShape::Sphere(s) => shapes::intersect_sphere(ray, s).map(|t| (t, 0)),
+            UserShape::Cylinder(_, c) => c.intersect(ray).map(|(t, part)| (t, part as u32)),
         }
     }
 
@@ -41,7 +38,7 @@ impl UserShape {
                 s.center - Vec3::splat(s.radius),
                 s.center + Vec3::splat(s.radius),
             ),
-            UserShape::Cylinder(c) => c.bounds(),
+            UserShape::Cylinder(c, _) => c.bounds(),
         };
         let pad = lo.abs().max(hi.abs()).max_element() * (1.0 / (1u32 << 20) as f32);
         (lo - Vec3::splat(pad), hi + Vec3::splat(pad))
@@ -112,7 +109,10 @@ pub unsafe extern "C" fn bounds(args: *const sys::RTCBoundsFunctionArguments) {
 
 /// The intersect callback: on a hit closer than the current `tfar`, updates `tfar` and
 /// the hit (`u = v = 0`, `primID` = the shape's `prim`, ids copied from the arguments
-/// and the context's instance stack, as the Embree documentation asks).
+/// and the context's instance stack, as the Embree documentation asks). `Ng` is written
+/// as zero: nothing reads Embree's normal ([`crate::scene::Scene::surface`] computes the
+/// normals from the shape), and computing it at every candidate hit cost a cylinder's
+/// `normal_at` per hit.
 pub unsafe extern "C" fn intersect(args: *const sys::RTCIntersectFunctionNArguments) {
     // SAFETY: Embree passes valid arguments: `valid` has `N` lanes, `rayhit` is an
     // `RTCRayHitN` of width `N`, `context` is the query's context, and the user pointer
@@ -130,14 +130,14 @@ pub unsafe extern "C" fn intersect(args: *const sys::RTCIntersectFunctionNArgume
                 continue;
             }
             let ray = read_ray(rays, n, i);
-            let Some((t, prim, ng)) = shape.intersect(&ray) else {
+            let Some((t, prim)) = shape.intersect(&ray) else {
                 compat::on_miss(valid);
                 continue;
             };
             *lane(rays, n, TFAR, i) = t;
-            *lane(hits, n, NG_X, i) = ng.x;
-            *lane(hits, n, NG_X + 1, i) = ng.y;
-            *lane(hits, n, NG_X + 2, i) = ng.z;
+            *lane(hits, n, NG_X, i) = 0.0;
+            *lane(hits, n, NG_X + 1, i) = 0.0;
+            *lane(hits, n, NG_X + 2, i) = 0.0;
             *lane(hits, n, HIT_U, i) = 0.0;
             *lane(hits, n, HIT_V, i) = 0.0;
             let ids = hits as *mut u32;

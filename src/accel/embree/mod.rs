@@ -31,6 +31,7 @@ mod tests;
 use device::{Device, Geometry, Scene, SceneBuilder};
 
 use super::AccelError;
+use super::shapes::PreparedCylinder;
 use crate::scene::{Mesh, Shape};
 use callbacks::UserShape;
 use embree_sys as sys;
@@ -191,7 +192,7 @@ impl EmbreeAccel {
             .iter()
             .filter_map(|s| match s {
                 Shape::Sphere(s) => Some(UserShape::Sphere(*s)),
-                Shape::Cylinder(c) => Some(UserShape::Cylinder(*c)),
+                Shape::Cylinder(c) => Some(UserShape::Cylinder(*c, PreparedCylinder::new(c))),
                 Shape::Mesh(_) => None,
             })
             .collect();

@@ -28,10 +28,10 @@
 
 mod boxes;
 
-use super::shapes::{self, TriangleRay};
+use super::shapes::{self, PreparedCylinder, TriangleRay};
 use super::{Accel, AccelError, Hit};
 use crate::math::{Ray, Vec3};
-use crate::scene::{Cylinder, Scene, Shape, Sphere};
+use crate::scene::{Scene, Shape, Sphere};
 use glam::{UVec2, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
@@ -69,7 +69,7 @@ pub const BUILD_PARAMS: BvhBuildParams = BvhBuildParams::fast_build();
 enum Prim {
     Triangle([Vec3; 3]),
     Sphere(Sphere),
-    Cylinder(Cylinder),
+    Cylinder(PreparedCylinder),
 }
 
 impl Prim {
@@ -82,9 +82,7 @@ impl Prim {
             Prim::Triangle([a, b, c]) => shapes::intersect_triangle_prepared(pre, ray, *a, *b, *c)
                 .map(|(t, u, v)| (t, 0, u, v)),
             Prim::Sphere(s) => shapes::intersect_sphere(ray, s).map(|t| (t, 0, 0.0, 0.0)),
-            Prim::Cylinder(c) => {
-                shapes::intersect_cylinder(ray, c).map(|(t, part)| (t, part as u32, 0.0, 0.0))
-            }
+            Prim::Cylinder(c) => c.intersect(ray).map(|(t, part)| (t, part as u32, 0.0, 0.0)),
         }
     }
 }
@@ -227,7 +225,7 @@ impl ObvhsAccel {
                     Prim::Triangle(m.triangles[i as usize].map(|k| m.positions[k as usize]))
                 }
                 Shape::Sphere(s) => Prim::Sphere(*s),
-                Shape::Cylinder(c) => Prim::Cylinder(*c),
+                Shape::Cylinder(c) => Prim::Cylinder(PreparedCylinder::new(c)),
             })
             .collect();
         Ok(ObvhsAccel { bvh, prims, ids })
