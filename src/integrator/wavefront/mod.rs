@@ -39,7 +39,6 @@ use crate::lanes::{F8, LANES, Real, with_widest_isa};
 use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
-use crate::scene::SurfacePoint;
 use lanes::SurfaceLanes;
 use paths::Paths;
 use std::any::Any;
@@ -217,17 +216,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             paths.sampler.push(sampler);
             paths.ray.push(ray);
         }
-        for _ in 0..n {
-            paths.hit.push(None);
-            paths.w.push(Vec3::ONE);
-            paths.bounce.push(0);
-            paths.pdf_brdf.push(0.0);
-            paths.from.push(Vec3::ZERO);
-            paths.point.push(SurfacePoint::default());
-            paths.brdf.push(Default::default());
-            paths.wo.push(Vec3::ZERO);
-            paths.alive.push(true);
-        }
+        paths.fill_camera_paths();
         radiance.fill(Vec3::ZERO);
         for (rays, hits) in paths
             .ray
