@@ -1,6 +1,9 @@
 //! Where adaptive sampling's loss against uniform passes comes from (docs/adaptive.md,
 //! "Where the loss comes from"): `cargo test --release --test adaptive_causes --
-//! --ignored --nocapture` (about 8 minutes on 2 cores).
+//! --ignored --nocapture` (about 8 minutes on 2 cores). `ADAPTIVE_CAUSES=caustic,doorway`
+//! runs only the scenes named; `ADAPTIVE_CAUSES_SEEDS` and `ADAPTIVE_CAUSES_REFERENCE` set
+//! the seeds (default 2) and the reference's passes (4096): the caustic scene's figures in
+//! docs/adaptive.md are of 8 and 16384.
 //!
 //! Per scene, against a 4096-pass reference of four error groups whose own variance is
 //! taken out of the error (its variance layer, so the figures are of the renders, not of
@@ -19,6 +22,16 @@ use pathlight::scene::{Scene, load_scene};
 const REFERENCE_PASSES: u32 = 4096;
 const MAX_PASSES: u32 = 1024;
 const SEEDS: u64 = 2;
+
+/// A count from the environment (`ADAPTIVE_CAUSES_SEEDS`, `ADAPTIVE_CAUSES_REFERENCE`),
+/// or `default`: a heavy-tailed scene (caustics) needs more seeds and a longer reference
+/// than the defaults the doc's table was measured with.
+fn env_count(name: &str, default: u32) -> u32 {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
 
 fn load(name: &str, w: u32, h: u32) -> Scene {
     let path = format!("{}/scenes/{name}", env!("CARGO_MANIFEST_DIR"));
@@ -43,8 +56,8 @@ struct Reference {
     own: f64,
 }
 
-fn reference(scene: &Scene, accel: &dyn Accel) -> Reference {
-    let s = settings(ErrorGroups::Four, 99, 0, REFERENCE_PASSES);
+fn reference(scene: &Scene, accel: &dyn Accel, passes: u32) -> Reference {
+    let s = settings(ErrorGroups::Four, 99, 0, passes);
     let film = render::render(scene, accel, &s, &mut |_: &Film, _: &PassReport| {
         Control::Continue
     })
@@ -62,10 +75,7 @@ fn reference(scene: &Scene, accel: &dyn Accel) -> Reference {
         })
         .collect();
     let own = rel.iter().sum::<f64>() / rel.len() as f64;
-    let per_pass = rel
-        .iter()
-        .map(|r| r * f64::from(REFERENCE_PASSES))
-        .collect();
+    let per_pass = rel.iter().map(|r| r * f64::from(passes)).collect();
     Reference {
         mean,
         per_pass,
@@ -175,21 +185,43 @@ fn stop_at_targets(film: &mut Film, pass: u32, targets: &[u32]) {
 
 struct Row {
     rule: String,
-    passes: f64,
-    error: f64,
+    /// Per seed: passes per pixel and relative error.
+    per_seed: Vec<(f64, f64)>,
 }
 
+/// Mean and standard error of the mean.
+fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Per row: the mean passes and error over the seeds, their ratios ÷ the mean uniform
+/// error (one group, four) at those passes, and the ratio ÷ uniform four groups of the
+/// same seed, seed by seed (mean ± its standard error: how noisy the ratio is).
 fn report(name: &str, rows: &[Row], u1: &[Vec<f64>], u4: &[Vec<f64>]) {
     for row in rows {
-        let e1: f64 = u1.iter().map(|c| at(c, row.passes)).sum::<f64>() / u1.len() as f64;
-        let e4: f64 = u4.iter().map(|c| at(c, row.passes)).sum::<f64>() / u4.len() as f64;
+        let passes: Vec<f64> = row.per_seed.iter().map(|p| p.0).collect();
+        let errors: Vec<f64> = row.per_seed.iter().map(|p| p.1).collect();
+        let (passes, _) = mean_se(&passes);
+        let (error, _) = mean_se(&errors);
+        let e1: f64 = u1.iter().map(|c| at(c, passes)).sum::<f64>() / u1.len() as f64;
+        let e4: f64 = u4.iter().map(|c| at(c, passes)).sum::<f64>() / u4.len() as f64;
+        let paired: Vec<f64> = row
+            .per_seed
+            .iter()
+            .zip(u4)
+            .map(|(&(p, e), c)| e / at(c, p))
+            .collect();
+        let (pm, pse) = mean_se(&paired);
         println!(
-            "{name:8} {:34} {:7.1} passes/pixel  error {:.5}  ÷ uniform 1 group {:.3}  ÷ uniform 4 groups {:.3}",
+            "{name:8} {:34} {:7.1} passes/pixel  error {:.5}  ÷ uniform 1 group {:.3}  ÷ uniform 4 groups {:.3}  (seed by seed {pm:.3} ± {pse:.3})",
             row.rule,
-            row.passes,
-            row.error,
-            row.error / e1,
-            row.error / e4
+            passes,
+            error,
+            error / e1,
+            error / e4
         );
     }
 }
@@ -199,13 +231,24 @@ fn report(name: &str, rows: &[Row], u1: &[Vec<f64>], u4: &[Vec<f64>]) {
 fn where_the_loss_comes_from() {
     let mut bundled = pathlight::scene::bundled_test_scene().scene;
     (bundled.width, bundled.height) = (64, 48);
+    // `ADAPTIVE_CAUSES=caustic,doorway` runs only the scenes named.
+    let only = std::env::var("ADAPTIVE_CAUSES").ok();
+    let seeds = u64::from(env_count("ADAPTIVE_CAUSES_SEEDS", SEEDS as u32));
+    let reference_passes = env_count("ADAPTIVE_CAUSES_REFERENCE", REFERENCE_PASSES);
     for (name, scene, thresholds) in [
         ("bundled", bundled, [0.02, 0.04]),
         ("doorway", load("doorway.scn", 64, 48), [0.05, 0.1]),
         ("glossy", load("glossy.scn", 64, 48), [0.02, 0.04]),
+        ("caustic", load("caustic.scn", 64, 48), [0.05, 0.1]),
     ] {
+        if only
+            .as_deref()
+            .is_some_and(|o| !o.split(',').any(|n| n == name))
+        {
+            continue;
+        }
         let accel = accel::build(BackendKind::Embree, &scene).unwrap();
-        let r = reference(&scene, accel.as_ref());
+        let r = reference(&scene, accel.as_ref(), reference_passes);
         let (w, h) = (scene.width as usize, scene.height as usize);
         let pixels = (w * h) as f64;
         let s: Vec<f64> = r.per_pass.iter().map(|v| v.sqrt()).collect();
@@ -218,41 +261,104 @@ fn where_the_loss_comes_from() {
             "{name}: (mean s)² / mean s² = {spread:.3} (the best allocation's error ÷ uniform's: {:.3})",
             spread.sqrt()
         );
-        let u1: Vec<Vec<f64>> = (0..SEEDS)
+        // The same bound with each pixel's s² the mean over its (2k+1)² window: the
+        // reference's per-pixel s² has 3 degrees of freedom, and where the variance is
+        // rare bright paths (caustics) the pixels that happened to catch one spread the
+        // raw bound wider than the truth; smoothing narrows it (and blurs true edges, so it
+        // errs the other way).
+        let smoothed = |k: usize| -> Vec<f64> {
+            (0..w * h)
+                .map(|i| {
+                    let (x, y) = (i % w, i / w);
+                    let (mut sum, mut n) = (0.0, 0.0);
+                    for yy in y.saturating_sub(k)..(y + k + 1).min(h) {
+                        for xx in x.saturating_sub(k)..(x + k + 1).min(w) {
+                            sum += r.per_pass[yy * w + xx];
+                            n += 1.0;
+                        }
+                    }
+                    sum / n
+                })
+                .collect()
+        };
+        // The floor: the share of pixels darker than it in luminance.
+        let dark = r
+            .mean
+            .data
+            .iter()
+            .filter(|p| {
+                let l =
+                    0.2126 * f64::from(p[0]) + 0.7152 * f64::from(p[1]) + 0.0722 * f64::from(p[2]);
+                l < pathlight::film::ADAPTIVE_FLOOR
+            })
+            .count() as f64
+            / pixels;
+        println!(
+            "{name}: {:.1} % of the pixels are darker than the floor ({})",
+            100.0 * dark,
+            pathlight::film::ADAPTIVE_FLOOR
+        );
+        let s_smooth: Vec<f64> = smoothed(2).iter().map(|v| v.sqrt()).collect();
+        for k in [1, 2] {
+            let v = smoothed(k);
+            let m = v.iter().map(|v| v.sqrt()).sum::<f64>() / pixels;
+            let m2 = v.iter().sum::<f64>() / pixels;
+            let mut sorted = v.clone();
+            sorted.sort_by(|a, b| b.total_cmp(a));
+            let top = sorted[..sorted.len() / 10].iter().sum::<f64>() / (m2 * pixels);
+            println!(
+                "{name}: s² over {0}×{0} windows: (mean s)² / mean s² = {1:.3} (error ÷ uniform's: {2:.3}); the 10 % noisiest pixels hold {3:.0} % of s²",
+                2 * k + 1,
+                m * m / m2,
+                (m * m / m2).sqrt(),
+                100.0 * top
+            );
+        }
+        let u1: Vec<Vec<f64>> = (0..seeds)
             .map(|seed| uniform_curve(&scene, accel.as_ref(), ErrorGroups::One, seed, &r))
             .collect();
-        let u4: Vec<Vec<f64>> = (0..SEEDS)
+        let u4: Vec<Vec<f64>> = (0..seeds)
             .map(|seed| uniform_curve(&scene, accel.as_ref(), ErrorGroups::Four, seed, &r))
             .collect();
         let mut rows = Vec::new();
         for p in [64.0, 256.0, 1024.0] {
-            let e4 = u4.iter().map(|c| at(c, p)).sum::<f64>() / SEEDS as f64;
             rows.push(Row {
                 rule: "uniform, 4 groups".into(),
-                passes: p,
-                error: e4,
+                per_seed: u4.iter().map(|c| (p, at(c, p))).collect(),
             });
         }
         for &t in &thresholds {
             let rule = AdaptiveRule::new(t, None);
             let min = rule.min_passes;
             let mut run = |label: String, decide: &mut dyn FnMut(&mut Film, u32)| -> f64 {
-                let (mut passes, mut error) = (0.0, 0.0);
-                for seed in 0..SEEDS {
-                    let film = in_rounds(&scene, accel.as_ref(), seed, min, decide);
-                    passes += film.pixel_passes_total() as f64 / pixels / SEEDS as f64;
-                    error += relative_error(&film.mean(), &r) / SEEDS as f64;
-                }
+                let per_seed: Vec<(f64, f64)> = (0..seeds)
+                    .map(|seed| {
+                        let film = in_rounds(&scene, accel.as_ref(), seed, min, decide);
+                        (
+                            film.pixel_passes_total() as f64 / pixels,
+                            relative_error(&film.mean(), &r),
+                        )
+                    })
+                    .collect();
+                let passes = per_seed.iter().map(|p| p.0).sum::<f64>() / seeds as f64;
                 rows.push(Row {
                     rule: label,
-                    passes,
-                    error,
+                    per_seed,
                 });
                 passes
             };
             let cost = run(format!("the renderer's rule, T {t}"), &mut |f, p| {
                 f.adaptive_stop(&rule, p);
             });
+            for radius in [2, 3] {
+                let side = 2 * radius + 1;
+                run(
+                    format!("the rule pooled {side}×{side}, T {t}"),
+                    &mut |f, p| {
+                        f.adaptive_stop_pooled(&rule, p, radius);
+                    },
+                );
+            }
             // Oracle equal error: each pixel stops once its true error is at most T.
             let equal: Vec<u32> = r
                 .per_pass
@@ -280,6 +386,44 @@ fn where_the_loss_comes_from() {
             run("oracle n ∝ s, at the rule's cost".into(), &mut |f, p| {
                 stop_at_targets(f, p, &best)
             });
+            // The same with s from the 5×5-smoothed reference variance.
+            let targets =
+                |c: f64| -> Vec<u32> { s_smooth.iter().map(|s| boundary_at(c * s, min)).collect() };
+            let (mut lo, mut hi): (f64, f64) = (1e-6, 1e9);
+            for _ in 0..200 {
+                let c = (lo * hi).sqrt();
+                let spent = targets(c).iter().map(|&n| f64::from(n)).sum::<f64>() / pixels;
+                if spent < cost {
+                    lo = c;
+                } else {
+                    hi = c;
+                }
+            }
+            let best = targets(hi);
+            run(
+                "oracle n ∝ s 5×5, at the rule's cost".into(),
+                &mut |f, p| stop_at_targets(f, p, &best),
+            );
+            // The minimum passes: the same rule from 16 and from 128 (Cycles': `min`).
+            for m in [16, 128] {
+                let other = AdaptiveRule::new(t, Some(m));
+                let label = format!("the rule from {m} passes, T {t}");
+                let per_seed: Vec<(f64, f64)> = (0..seeds)
+                    .map(|seed| {
+                        let film = in_rounds(&scene, accel.as_ref(), seed, m, &mut |f, p| {
+                            f.adaptive_stop(&other, p);
+                        });
+                        (
+                            film.pixel_passes_total() as f64 / pixels,
+                            relative_error(&film.mean(), &r),
+                        )
+                    })
+                    .collect();
+                rows.push(Row {
+                    rule: label,
+                    per_seed,
+                });
+            }
         }
         report(name, &rows, &u1, &u4);
     }

@@ -59,6 +59,9 @@ pub const ADAPTIVE_EVERY: u32 = 16;
 /// The floor `f` of the denominator `L² + f²`, in luminance (1: the display's white).
 pub const ADAPTIVE_FLOOR: f64 = 0.1;
 
+/// The pooled per-pass error of a pixel is over the `(2·r + 1)²` window around it.
+pub const ADAPTIVE_POOL_RADIUS: usize = 1;
+
 /// The settings keys that record the schedule in a state header.
 pub const ADAPTIVE_KEY: &str = "adaptive";
 /// The settings key of the minimum passes.
@@ -209,13 +212,27 @@ impl Film {
     /// `s̄` the image's mean per-pass error without `i` (see the module doc). Returns how
     /// many pixels stopped; deciding twice at one boundary stops no more.
     pub fn adaptive_stop(&mut self, rule: &AdaptiveRule, pass: u32) -> usize {
+        self.adaptive_stop_pooled(rule, pass, ADAPTIVE_POOL_RADIUS)
+    }
+
+    /// [`Film::adaptive_stop`] with the per-pass error pooled over the
+    /// `(2·radius + 1)²` window (clipped at the image's edge) instead of
+    /// [`ADAPTIVE_POOL_RADIUS`]'s; the neighbours that keep a pixel active stay those
+    /// within one pixel. For measuring the pooling (`tests/adaptive_causes.rs`); renders
+    /// decide by `adaptive_stop`. `radius` is at least 1.
+    #[doc(hidden)]
+    pub fn adaptive_stop_pooled(&mut self, rule: &AdaptiveRule, pass: u32, radius: usize) -> usize {
         let (w, h) = (self.width(), self.height());
         let q = self.per_pass_relative_variances();
-        let window = |i: usize| {
+        let square = move |i: usize, k: usize| {
             let (x, y) = (i % w, i / w);
-            (y.saturating_sub(1)..(y + 2).min(h))
-                .flat_map(move |r| (x.saturating_sub(1)..(x + 2).min(w)).map(move |c| r * w + c))
+            (y.saturating_sub(k)..(y + k + 1).min(h)).flat_map(move |r| {
+                (x.saturating_sub(k)..(x + k + 1).min(w)).map(move |c| r * w + c)
+            })
         };
+        let radius = radius.max(1);
+        let window = |i: usize| square(i, 1);
+        let pool = |i: usize| square(i, radius);
         // The image's sum of per-pass errors `ŝ = sqrt(q)` and how many pixels have one
         // (summed in film order, so every process gets the same bits).
         let (s_sum, s_known) = q
@@ -226,7 +243,7 @@ impl Film {
         // no estimate.
         let sums: Vec<(f64, u32, u32)> = (0..w * h)
             .map(|j| {
-                window(j).fold((0.0, 0, 0), |(s, n, u), r| match q[r] {
+                pool(j).fold((0.0, 0, 0), |(s, n, u), r| match q[r] {
                     Some(v) => (s + v, n + 1, u),
                     None => (s, n + 1, u + 1),
                 })
@@ -365,6 +382,22 @@ mod tests {
         let mut lone = film_with_noisy(&[0], 16);
         lone.adaptive_stop(&rule, 16);
         assert!(!lone.is_active(0) && lone.is_active(1) && lone.is_active(2));
+    }
+
+    #[test]
+    fn a_wider_pool_reaches_further_and_radius_one_is_the_rule() {
+        let rule = AdaptiveRule::new(0.01, Some(16));
+        let active = |film: &Film| (0..6).map(|i| film.is_active(i)).collect::<Vec<_>>();
+        let mut a = film_with_noisy(&[0, 1], 16);
+        let mut b = a.clone();
+        a.adaptive_stop(&rule, 16);
+        b.adaptive_stop_pooled(&rule, 16, ADAPTIVE_POOL_RADIUS);
+        assert_eq!(active(&a), active(&b));
+        // Pooled over 5 pixels, pixel 3's window without 4 holds the noisy 1, so 4 stays
+        // beside it; 5's neighbours' windows without 5 hold only quiet pixels.
+        let mut c = film_with_noisy(&[0, 1], 16);
+        assert_eq!(c.adaptive_stop_pooled(&rule, 16, 2), 1);
+        assert_eq!(active(&c), [true, true, true, true, true, false]);
     }
 
     #[test]
