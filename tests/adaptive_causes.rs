@@ -240,6 +240,7 @@ fn where_the_loss_comes_from() {
         ("doorway", load("doorway.scn", 64, 48), [0.05, 0.1]),
         ("glossy", load("glossy.scn", 64, 48), [0.02, 0.04]),
         ("caustic", load("caustic.scn", 64, 48), [0.05, 0.1]),
+        ("window", load("window.scn", 64, 48), [0.05, 0.1]),
     ] {
         if only
             .as_deref()
