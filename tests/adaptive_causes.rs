@@ -3,7 +3,8 @@
 //! --ignored --nocapture` (about 8 minutes on 2 cores). `ADAPTIVE_CAUSES=caustic,doorway`
 //! runs only the scenes named; `ADAPTIVE_CAUSES_SEEDS` and `ADAPTIVE_CAUSES_REFERENCE` set
 //! the seeds (default 2) and the reference's passes (4096): the caustic scene's figures in
-//! docs/adaptive.md are of 8 and 16384.
+//! docs/adaptive.md are of 8 and 16384; `ADAPTIVE_CAUSES_ROWS=pool` runs only the rule
+//! pooled over 3×3, 5×5 and 7×7 (not the oracles and the other minimums).
 //!
 //! Per scene, against a 4096-pass reference of four error groups whose own variance is
 //! taken out of the error (its variance layer, so the figures are of the renders, not of
@@ -14,7 +15,7 @@
 //! `n ∝ s` at the renderer's cost.
 
 use pathlight::accel::{self, Accel, BackendKind};
-use pathlight::film::{AdaptiveRule, ErrorGroups, Film, Image};
+use pathlight::film::{ADAPTIVE_POOL_RADIUS, AdaptiveRule, ErrorGroups, Film, Image};
 use pathlight::integrator::Strategy;
 use pathlight::render::{self, Control, PassReport, RenderSettings};
 use pathlight::scene::{Scene, load_scene};
@@ -235,6 +236,9 @@ fn where_the_loss_comes_from() {
     let only = std::env::var("ADAPTIVE_CAUSES").ok();
     let seeds = u64::from(env_count("ADAPTIVE_CAUSES_SEEDS", SEEDS as u32));
     let reference_passes = env_count("ADAPTIVE_CAUSES_REFERENCE", REFERENCE_PASSES);
+    // `ADAPTIVE_CAUSES_ROWS=pool` runs only the pooling rows (3×3, 5×5, 7×7), not the
+    // oracles and the other minimums.
+    let pool_only = std::env::var("ADAPTIVE_CAUSES_ROWS").is_ok_and(|v| v == "pool");
     for (name, scene, thresholds) in [
         ("bundled", bundled, [0.02, 0.04]),
         ("doorway", load("doorway.scn", 64, 48), [0.05, 0.1]),
@@ -348,10 +352,17 @@ fn where_the_loss_comes_from() {
                 });
                 passes
             };
-            let cost = run(format!("the renderer's rule, T {t}"), &mut |f, p| {
-                f.adaptive_stop(&rule, p);
-            });
-            for radius in [2, 3] {
+            let side = 2 * ADAPTIVE_POOL_RADIUS + 1;
+            let cost = run(
+                format!("the renderer's rule ({side}×{side}), T {t}"),
+                &mut |f, p| {
+                    f.adaptive_stop(&rule, p);
+                },
+            );
+            for radius in [1, 2, 3] {
+                if radius == ADAPTIVE_POOL_RADIUS {
+                    continue;
+                }
                 let side = 2 * radius + 1;
                 run(
                     format!("the rule pooled {side}×{side}, T {t}"),
@@ -359,6 +370,9 @@ fn where_the_loss_comes_from() {
                         f.adaptive_stop_pooled(&rule, p, radius);
                     },
                 );
+            }
+            if pool_only {
+                continue;
             }
             // Oracle equal error: each pixel stops once its true error is at most T.
             let equal: Vec<u32> = r

@@ -36,7 +36,7 @@ use std::path::{Path, PathBuf};
 pub use accum::{ACTIVE, DroppedAt, Film};
 pub use adaptive::{
     ADAPTIVE_EVERY, ADAPTIVE_EVERY_KEY, ADAPTIVE_FLOOR, ADAPTIVE_KEY, ADAPTIVE_MIN_KEY,
-    ADAPTIVE_RULE, ADAPTIVE_RULE_KEY, AdaptiveRule,
+    ADAPTIVE_POOL_RADIUS, ADAPTIVE_RULE, ADAPTIVE_RULE_KEY, AdaptiveRule,
 };
 pub use diff::{DEFAULT_DIFF_THRESHOLD, DiffStats, block_means, diff, diff_with_threshold, rmse};
 pub use estimate::{ErrorEstimate, RELATIVE_ERROR_FLOOR};
