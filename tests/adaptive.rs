@@ -688,6 +688,32 @@ fn bad_adaptive_input_gets_one_line_and_writes_nothing() {
         d,
         "adaptive is 0.2, but s0.plstate has 0.1",
     );
+    // A state of the equal-gain rule pooled over 3×3 (an earlier pathlight's: the same
+    // header with its rule's name, trailer rehashed) neither resumes nor merges with one
+    // of this rule, each refused in one line naming the file.
+    let new = std::fs::read(d.join("a.plstate")).unwrap();
+    let (from, to) = (&b"\"equal-gain-7x7\""[..], &b"\"equal-gain\"    "[..]);
+    let at = new
+        .windows(from.len())
+        .position(|w| w == from)
+        .expect("the rule's name in the header");
+    let mut old = new.clone();
+    old[at..at + from.len()].copy_from_slice(to);
+    let body = old.len() - 32;
+    let trailer = *blake3::hash(&old[..body]).as_bytes();
+    old[body..].copy_from_slice(&trailer);
+    std::fs::write(d.join("old.plstate"), &old).unwrap();
+    resume(
+        &["--resume", "old.plstate"],
+        "old.plstate: its adaptive passes were decided by the equal-gain rule pooled over 3×3",
+    );
+    fails(
+        &["merge", "a.plstate", "old.plstate", "-o", "m.exr"],
+        d,
+        "old.plstate: adaptive_rule is equal-gain, but a.plstate has equal-gain-7x7",
+    );
+    // It still merges alone and writes its outputs.
+    ok(&["merge", "old.plstate", "-o", "old.exr", "-q"], d);
 }
 
 /// The minimum passes, Cycles' rule against others: `cargo test --release --test adaptive

@@ -40,7 +40,7 @@ pub struct RenderArgs {
     /// Adaptive sampling aiming at an image relative error T (0.02: 2 %): after a
     /// minimum number of passes, and then every 16, pixels stop once they hold their share
     /// of the allocation that reaches T at the least cost (passes in proportion to each
-    /// pixel's per-pass error, pooled over its 3×3 neighbourhood); the render ends when
+    /// pixel's per-pass error, pooled over its 7×7 neighbourhood); the render ends when
     /// none is left, or at --spp / --time. Implies --error-estimate. See docs/adaptive.md.
     #[arg(long, value_name = "T")]
     pub adaptive: Option<f64>,

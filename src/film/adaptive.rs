@@ -21,9 +21,13 @@
 //! - **Statistic.** One pixel's estimate (the spread of its 4 group means) has 3 degrees of
 //!   freedom: stopping on it alone stops pixels whose estimate is low by chance, and those
 //!   are the pixels whose rare bright samples have not come yet — a dark bias. The rule
-//!   pools the 3×3 window around the pixel: `ŝ² = mean_j n_j v_j / (L_j² + f²)`, `n_j`
-//!   pixel `j`'s samples, `v_j` the estimated variance of its mean luminance, `L_j` that
-//!   mean, over the window (clipped at the image's edge), about 24 degrees of freedom. The
+//!   pools the 7×7 window around the pixel ([`ADAPTIVE_POOL_RADIUS`]):
+//!   `ŝ² = mean_j n_j v_j / (L_j² + f²)`, `n_j` pixel `j`'s samples, `v_j` the estimated
+//!   variance of its mean luminance, `L_j` that mean, over the window (clipped at the
+//!   image's edge), about 144 degrees of freedom. A 3×3 pool (the rule before,
+//!   `equal-gain`) lost 1.6–1.9× uniform's error on a room lit through glass, whose noise
+//!   is all fireflies: pixels whose 3×3 had not caught one yet estimated almost no
+//!   variance and stopped at the minimum (docs/adaptive.md). The
 //!   mean of the pixels' relative variances, not the ratio of their sums: in the ratio a
 //!   light seen directly (no variance, a huge `L²`) swamps its noisy edge pixels, which
 //!   then stop at the minimum with the largest absolute errors of the image. `s̄` is the
@@ -59,8 +63,8 @@ pub const ADAPTIVE_EVERY: u32 = 16;
 /// The floor `f` of the denominator `L² + f²`, in luminance (1: the display's white).
 pub const ADAPTIVE_FLOOR: f64 = 0.1;
 
-/// The pooled per-pass error of a pixel is over the `(2·r + 1)²` window around it.
-pub const ADAPTIVE_POOL_RADIUS: usize = 1;
+/// The pooled per-pass error of a pixel is over the `(2·r + 1)²` window around it: 7×7.
+pub const ADAPTIVE_POOL_RADIUS: usize = 3;
 
 /// The settings keys that record the schedule in a state header.
 pub const ADAPTIVE_KEY: &str = "adaptive";
@@ -69,10 +73,13 @@ pub const ADAPTIVE_MIN_KEY: &str = "adaptive_min";
 /// The settings key of the passes between decisions.
 pub const ADAPTIVE_EVERY_KEY: &str = "adaptive_every";
 /// The settings key of the rule's name ([`ADAPTIVE_RULE`]). A state without it was
-/// decided by the equal-error rule of earlier versions, which does not resume here.
+/// decided by the equal-error rule of earlier versions, one with [`ADAPTIVE_RULE_3X3`] by
+/// the equal-gain rule pooled over 3×3; neither resumes here.
 pub const ADAPTIVE_RULE_KEY: &str = "adaptive_rule";
-/// The name of the rule [`Film::adaptive_stop`] decides by.
-pub const ADAPTIVE_RULE: &str = "equal-gain";
+/// The name of the rule [`Film::adaptive_stop`] decides by: equal gain, pooled over 7×7.
+pub const ADAPTIVE_RULE: &str = "equal-gain-7x7";
+/// The name the equal-gain rule pooled over 3×3 (earlier versions) recorded.
+pub const ADAPTIVE_RULE_3X3: &str = "equal-gain";
 
 /// When and on what adaptive sampling stops pixels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -138,6 +145,11 @@ impl AdaptiveRule {
         };
         match get(ADAPTIVE_RULE_KEY) {
             Some(r) if r == ADAPTIVE_RULE => {}
+            Some(r) if r == ADAPTIVE_RULE_3X3 => {
+                return Err(format!(
+                    "its adaptive passes were decided by the {ADAPTIVE_RULE_3X3} rule pooled over 3×3 of an earlier pathlight, and this one pools over 7×7 ({ADAPTIVE_RULE}); it merges and writes outputs, but render it again to go on"
+                ));
+            }
             Some(r) => {
                 return Err(format!(
                     "adaptive rule '{r}' is not one this pathlight renders ({ADAPTIVE_RULE})"
@@ -208,7 +220,7 @@ impl Film {
     /// The decision of `rule` before pass `pass` (a boundary, with the film holding passes
     /// `0..pass`, so every active pixel has `pass` of them): stops every active pixel `i`
     /// none of whose 3×3 window is an open pixel `j`, one that is active and whose pooled
-    /// per-pass error `ŝ`, over `j`'s window without `i`, is above `pass · T² / s̄`, with
+    /// per-pass error `ŝ`, over `j`'s 7×7 window without `i`, is above `pass · T² / s̄`, with
     /// `s̄` the image's mean per-pass error without `i` (see the module doc). Returns how
     /// many pixels stopped; deciding twice at one boundary stops no more.
     pub fn adaptive_stop(&mut self, rule: &AdaptiveRule, pass: u32) -> usize {
@@ -332,14 +344,25 @@ mod tests {
         let old = |k: &str| get(k).filter(|_| k != ADAPTIVE_RULE_KEY);
         let err = AdaptiveRule::from_settings(old).unwrap_err();
         assert!(err.contains("equal-error rule"), "{err}");
+        // Nor does one of the equal-gain rule pooled over 3×3 (its decisions differ).
+        assert_eq!(ADAPTIVE_RULE, "equal-gain-7x7");
+        let pooled_3x3 = |k: &str| match k {
+            ADAPTIVE_RULE_KEY => Some(ADAPTIVE_RULE_3X3.to_string()),
+            _ => get(k),
+        };
+        let err = AdaptiveRule::from_settings(pooled_3x3).unwrap_err();
+        assert!(
+            err.contains("pooled over 3×3") && !err.contains('\n'),
+            "{err}"
+        );
     }
 
-    /// A 6×1 film whose pixels in `noisy` alternate 0, 2 over the passes and the rest
-    /// are constant.
-    fn film_with_noisy(noisy: &[usize], passes: u32) -> Film {
-        let mut film = Film::with_layout(6, 1, false, ErrorGroups::Four);
+    /// A `width`×1 film whose pixels in `noisy` alternate 0, 2 over the passes and the
+    /// rest are constant.
+    fn film_with_noisy(width: usize, noisy: &[usize], passes: u32) -> Film {
+        let mut film = Film::with_layout(width, 1, false, ErrorGroups::Four);
         for p in 0..passes {
-            let row: Vec<Vec3> = (0..6)
+            let row: Vec<Vec3> = (0..width)
                 .map(|i| match noisy.contains(&i) {
                     true => Vec3::splat(if p % 2 == 0 { 0.0 } else { 2.0 }),
                     false => Vec3::ONE,
@@ -350,54 +373,69 @@ mod tests {
         film
     }
 
-    #[test]
-    fn converged_pixels_stop_and_the_neighbours_of_noisy_ones_stay() {
-        // Pixels 0 and 1 alternate 0, 2 (groups 0, 2 see 0 and 1, 3 see 2: an estimate
-        // far from 0); 2..5 have no variance. Pixel 0's pooled error without itself is
-        // pixel 1's, and the other way round: both stay. 2 stays beside 1, whose window
-        // without 2 holds 0 and 1; 3 beside 2, whose window without 3 holds 1; 4 and 5
-        // stop.
-        let mut film = film_with_noisy(&[0, 1], 16);
-        let rule = AdaptiveRule::new(0.01, Some(16));
-        assert_eq!(film.adaptive_stop(&rule, 16), 2);
-        let active: Vec<bool> = (0..6).map(|i| film.is_active(i)).collect();
-        assert_eq!(active, [true, true, true, true, false, false]);
-        assert_eq!(film.active_count(), 4);
-        // The same decision again stops nothing more.
-        assert_eq!(film.adaptive_stop(&rule, 16), 0);
-        let pixels = [0, 1, 2, 3];
-        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 4], None);
-        assert_eq!(
-            (0..6).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
-            [17, 17, 17, 17, 16, 16]
-        );
-        assert_eq!(film.pixel_passes_total(), 17 * 4 + 16 * 2);
-        // Each pixel's mean is over its own passes.
-        let mean = film.mean();
-        assert_eq!(mean.data[5], [1.0; 3]);
-        assert!((mean.data[0][0] - 17.0 / 17.0).abs() < 1e-6);
-        assert_eq!(film.samples_image().data[1], [17.0; 3]);
-        // The price of leaving a pixel out of its own statistic: a lone noisy pixel among
-        // quiet ones is not seen, and stops with them.
-        let mut lone = film_with_noisy(&[0], 16);
-        lone.adaptive_stop(&rule, 16);
-        assert!(!lone.is_active(0) && lone.is_active(1) && lone.is_active(2));
+    fn active(film: &Film) -> Vec<bool> {
+        (0..film.width()).map(|i| film.is_active(i)).collect()
+    }
+
+    /// `n` trues, then falses, `width` in all.
+    fn first(n: usize, width: usize) -> Vec<bool> {
+        (0..width).map(|i| i < n).collect()
     }
 
     #[test]
-    fn a_wider_pool_reaches_further_and_radius_one_is_the_rule() {
+    fn converged_pixels_stop_and_the_neighbours_of_noisy_ones_stay() {
+        // A 12×1 film: pixels 0 and 1 alternate 0, 2 (groups 0, 2 see 0 and 1, 3 see 2:
+        // an estimate far from 0); 2..11 have no variance. Pixel 0's pooled error without
+        // itself is pixel 1's, and the other way round: both stay. Pooled over 7×7 (3
+        // pixels either side here), pixel j's window holds the noisy 1 for j ≤ 4, so a
+        // pixel stays beside such a j: 2..5 stay (5 beside 4, whose window without 5
+        // holds 1), 6..11 stop. (Over 3×3, 4..11 would stop.)
+        let mut film = film_with_noisy(12, &[0, 1], 16);
         let rule = AdaptiveRule::new(0.01, Some(16));
-        let active = |film: &Film| (0..6).map(|i| film.is_active(i)).collect::<Vec<_>>();
-        let mut a = film_with_noisy(&[0, 1], 16);
-        let mut b = a.clone();
+        assert_eq!(film.adaptive_stop(&rule, 16), 6);
+        assert_eq!(active(&film), first(6, 12));
+        assert_eq!(film.active_count(), 6);
+        // The same decision again stops nothing more.
+        assert_eq!(film.adaptive_stop(&rule, 16), 0);
+        let pixels = [0, 1, 2, 3, 4, 5];
+        film.add_active_pass(16, &pixels, &[Vec3::splat(1.0); 6], None);
+        assert_eq!(
+            (0..12).map(|i| film.pixel_passes(i)).collect::<Vec<_>>(),
+            [17, 17, 17, 17, 17, 17, 16, 16, 16, 16, 16, 16]
+        );
+        assert_eq!(film.pixel_passes_total(), 17 * 6 + 16 * 6);
+        // Each pixel's mean is over its own passes.
+        let mean = film.mean();
+        assert_eq!(mean.data[11], [1.0; 3]);
+        assert!((mean.data[0][0] - 17.0 / 17.0).abs() < 1e-6);
+        assert_eq!(film.samples_image().data[1], [17.0; 3]);
+        // The price of leaving a pixel out of its own statistic: a lone noisy pixel among
+        // quiet ones is not seen, and stops with them, while its neighbours up to 4 away
+        // (beside a window that holds it) stay.
+        let mut lone = film_with_noisy(12, &[0], 16);
+        lone.adaptive_stop(&rule, 16);
+        let mut expect = first(5, 12);
+        expect[0] = false;
+        assert_eq!(active(&lone), expect);
+    }
+
+    #[test]
+    fn the_rule_pools_over_7x7_and_other_pools_reach_less_far() {
+        let rule = AdaptiveRule::new(0.01, Some(16));
+        let base = film_with_noisy(12, &[0, 1], 16);
+        let pooled = |radius: usize| {
+            let mut f = base.clone();
+            f.adaptive_stop_pooled(&rule, 16, radius);
+            active(&f)
+        };
+        let mut a = base.clone();
         a.adaptive_stop(&rule, 16);
-        b.adaptive_stop_pooled(&rule, 16, ADAPTIVE_POOL_RADIUS);
-        assert_eq!(active(&a), active(&b));
-        // Pooled over 5 pixels, pixel 3's window without 4 holds the noisy 1, so 4 stays
-        // beside it; 5's neighbours' windows without 5 hold only quiet pixels.
-        let mut c = film_with_noisy(&[0, 1], 16);
-        assert_eq!(c.adaptive_stop_pooled(&rule, 16, 2), 1);
-        assert_eq!(active(&c), [true, true, true, true, true, false]);
+        assert_eq!(active(&a), pooled(3));
+        // Pixel j's window holds the noisy 1 for j ≤ 1 + radius, so pixels up to
+        // 2 + radius stay: 3×3 keeps 0..3, 5×5 0..4, 7×7 0..5.
+        assert_eq!(pooled(1), first(4, 12));
+        assert_eq!(pooled(2), first(5, 12));
+        assert_eq!(pooled(3), first(6, 12));
     }
 
     #[test]
