@@ -384,37 +384,29 @@ fn where_the_loss_comes_from() {
                 stop_at_targets(f, p, &equal)
             });
             // Oracle n ∝ s at the renderer's rule's cost (the bound, with Sobol's real
-            // convergence and the schedule's rounding).
-            let targets =
-                |c: f64| -> Vec<u32> { s.iter().map(|s| boundary_at(c * s, min)).collect() };
-            let (mut lo, mut hi): (f64, f64) = (1e-6, 1e9);
-            for _ in 0..200 {
-                let c = (lo * hi).sqrt();
-                let spent = targets(c).iter().map(|&n| f64::from(n)).sum::<f64>() / pixels;
-                if spent < cost {
-                    lo = c;
-                } else {
-                    hi = c;
+            // convergence and the schedule's rounding): each pixel's stopping pass for
+            // `n = c·s`, with `c` bisected until the passes spent match the rule's.
+            let proportional = |s: &[f64]| -> Vec<u32> {
+                let targets =
+                    |c: f64| -> Vec<u32> { s.iter().map(|s| boundary_at(c * s, min)).collect() };
+                let (mut lo, mut hi): (f64, f64) = (1e-6, 1e9);
+                for _ in 0..200 {
+                    let c = (lo * hi).sqrt();
+                    let spent = targets(c).iter().map(|&n| f64::from(n)).sum::<f64>() / pixels;
+                    if spent < cost {
+                        lo = c;
+                    } else {
+                        hi = c;
+                    }
                 }
-            }
-            let best = targets(hi);
+                targets(hi)
+            };
+            let best = proportional(&s);
             run("oracle n ∝ s, at the rule's cost".into(), &mut |f, p| {
                 stop_at_targets(f, p, &best)
             });
             // The same with s from the 5×5-smoothed reference variance.
-            let targets =
-                |c: f64| -> Vec<u32> { s_smooth.iter().map(|s| boundary_at(c * s, min)).collect() };
-            let (mut lo, mut hi): (f64, f64) = (1e-6, 1e9);
-            for _ in 0..200 {
-                let c = (lo * hi).sqrt();
-                let spent = targets(c).iter().map(|&n| f64::from(n)).sum::<f64>() / pixels;
-                if spent < cost {
-                    lo = c;
-                } else {
-                    hi = c;
-                }
-            }
-            let best = targets(hi);
+            let best = proportional(&s_smooth);
             run(
                 "oracle n ∝ s 5×5, at the rule's cost".into(),
                 &mut |f, p| stop_at_targets(f, p, &best),
