@@ -73,7 +73,7 @@ pub const ADAPTIVE_MIN_KEY: &str = "adaptive_min";
 /// The settings key of the passes between decisions.
 pub const ADAPTIVE_EVERY_KEY: &str = "adaptive_every";
 /// The settings key of the rule's name ([`ADAPTIVE_RULE`]). A state without it was
-/// decided by the equal-error rule of earlier versions, one with [`ADAPTIVE_RULE_3X3`] by
+/// decided by the equal-error rule of earlier versions, one with `equal-gain` by
 /// the equal-gain rule pooled over 3×3; neither resumes here.
 pub const ADAPTIVE_RULE_KEY: &str = "adaptive_rule";
 /// The name of the rule [`Film::adaptive_stop`] decides by: equal gain, pooled over 7×7.
