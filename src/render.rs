@@ -12,7 +12,7 @@
 use crate::accel::{Accel, COHERENT_BATCH};
 use crate::film::{AdaptiveRule, ERROR_GROUPS_KEY, ErrorGroups, Film, LayerSet, SurfaceSample};
 use crate::integrator::{
-    PathLoop, PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START, Wavefront,
+    PathLoop, PathTracer, RayCounts, Roulette, Strategy, THROUGHPUT_RR_START, Wavefront, batches,
     camera_sample,
 };
 use crate::material::Microfacet;
@@ -223,46 +223,59 @@ pub fn render_into(
         if film.has_surface_layers() {
             surface_buf.resize(n, SurfaceSample::MISS);
         }
-        // Each row's slots in the pass buffers, a row of first visible surfaces beside
-        // each radiance row when recorded.
+        // Each batch's slots in the pass buffers, the first visible surfaces beside the
+        // radiance when recorded: a few rows for the wavefront, one row for the scalar
+        // loop.
+        let ranges = match settings.path_loop {
+            PathLoop::Wavefront => batches(&work.rows),
+            PathLoop::Scalar => (0..work.rows.len()).map(|i| i..i + 1).collect(),
+        };
         let mut radiance_rest = pass_buf.as_mut_slice();
         let mut surface_rest =
             Some(surface_buf.as_mut_slice()).filter(|_| film.has_surface_layers());
-        let mut rows = Vec::with_capacity(work.rows.len());
-        for (y, columns) in &work.rows {
-            let (row, rest) = std::mem::take(&mut radiance_rest).split_at_mut(columns.len());
+        let mut work_items = Vec::with_capacity(ranges.len());
+        for range in ranges {
+            let rows: Vec<(u32, &[u32])> = work.rows[range]
+                .iter()
+                .map(|(y, columns)| (*y, columns.as_slice()))
+                .collect();
+            let len = rows.iter().map(|(_, c)| c.len()).sum();
+            let (radiance, rest) = std::mem::take(&mut radiance_rest).split_at_mut(len);
             radiance_rest = rest;
             let surfaces = surface_rest.take().map(|s| {
-                let (row, rest) = s.split_at_mut(columns.len());
+                let (batch, rest) = s.split_at_mut(len);
                 surface_rest = Some(rest);
-                row
+                batch
             });
-            rows.push((*y, columns.as_slice(), row, surfaces));
+            work_items.push((rows, radiance, surfaces));
         }
-        let pass_rays = rows
+        let pass_rays = work_items
             .into_par_iter()
-            .map(|(y, columns, row, surfaces)| {
+            .map(|(rows, radiance, surfaces)| {
                 let seed = settings.seed;
                 match (settings.path_loop, settings.sampler, groups) {
-                    (PathLoop::Wavefront, SamplerKind::Independent, _) => {
-                        wavefront
-                            .render_row::<IndependentSampler>(y, columns, pass, seed, row, surfaces)
-                    }
+                    (PathLoop::Wavefront, SamplerKind::Independent, _) => wavefront
+                        .render_batch::<IndependentSampler>(
+                        &rows, pass, seed, radiance, surfaces,
+                    ),
                     (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::One) => {
                         wavefront
-                            .render_row::<SobolSampler<1>>(y, columns, pass, seed, row, surfaces)
+                            .render_batch::<SobolSampler<1>>(&rows, pass, seed, radiance, surfaces)
                     }
                     (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::Four) => {
                         wavefront
-                            .render_row::<SobolSampler<4>>(y, columns, pass, seed, row, surfaces)
+                            .render_batch::<SobolSampler<4>>(&rows, pass, seed, radiance, surfaces)
                     }
                     (PathLoop::Scalar, sampler, groups) => {
+                        let [(y, columns)] = rows[..] else {
+                            unreachable!("the scalar loop renders a row at a time")
+                        };
                         let row = Row {
                             y,
                             columns,
                             pass,
                             seed,
-                            radiance: row,
+                            radiance,
                             surfaces,
                         };
                         match (sampler, groups) {

@@ -420,15 +420,23 @@ pub fn stage_profile(
         .with_microfacet(s.microfacet);
     let wavefront = Wavefront::new(&tracer);
     let mut times = StageTimes::default();
-    let mut row = vec![crate::math::Vec3::ZERO; scene.width as usize];
     let columns: Vec<u32> = (0..scene.width).collect();
+    let rows: Vec<(u32, &[u32])> = (0..scene.height).map(|y| (y, &columns[..])).collect();
+    let mut radiance = Vec::new();
     for pass in 0..passes {
-        for y in 0..scene.height {
-            wavefront
-                .render_row_timed::<SobolSampler>(y, &columns, pass, seed, &mut row, &mut times);
+        for batch in crate::integrator::batches(&rows) {
+            let rows = &rows[batch];
+            radiance.resize(rows.len() * columns.len(), crate::math::Vec3::ZERO);
+            wavefront.render_batch_timed::<SobolSampler>(
+                rows,
+                pass,
+                seed,
+                &mut radiance,
+                &mut times,
+            );
         }
     }
-    black_box(&row);
+    black_box(&radiance);
     times
 }
 

@@ -17,7 +17,7 @@ mod path;
 mod wavefront;
 
 pub use path::PathTracer;
-pub use wavefront::{Stage, StageClock, StageTimes, Wavefront};
+pub use wavefront::{Stage, StageClock, StageTimes, Wavefront, batches};
 
 use crate::camera::RasterCamera;
 use crate::math::Ray;

@@ -1,5 +1,6 @@
-//! The wavefront path loop: the paths of one batch (the pixels of one row in one pass)
-//! advance together, one stage at a time, each stage a loop over the batch's live paths:
+//! The wavefront path loop: the paths of one batch (the pixels of a few consecutive rows
+//! in one pass, [`batches`]) advance together, one stage at a time, each stage a loop
+//! over the batch's live paths:
 //!
 //! camera rays → closest hits → surface points → `SampleLight` and its shadow rays →
 //! shadow queries → roulette and `SampleBRDF` → extension queries → MIS weights of the
@@ -16,8 +17,9 @@
 //! a batch as it answers single rays (obvhs, brute) the two loops give the same image bit
 //! for bit; Embree's packet kernels may round a rare ray at a triangle edge differently
 //! (`tests/wavefront.rs` checks both, for every strategy, sampler, roulette and layer).
-//! A batch is a function of (row, pass) alone — and, under adaptive sampling, of the
-//! row's active columns, which the film decides at fixed passes — never of the thread,
+//! A batch is a function of (its rows, pass) alone — the rows grouped by the image width
+//! and, under adaptive sampling, by their active columns, which the film decides at
+//! fixed passes — never of the thread,
 //! so shards, merges and resumes keep their bits; the loop is recorded in the state with
 //! the other image settings.
 //!
@@ -71,9 +73,9 @@ struct Scratch<S> {
 }
 
 thread_local! {
-    /// Each worker thread's arrays, kept from row to row so that a row allocates nothing
-    /// once they have grown (they are emptied first: a batch stays a function of its row
-    /// and pass alone).
+    /// Each worker thread's arrays, kept from batch to batch so that a batch allocates
+    /// nothing once they have grown (they are emptied first: a batch stays a function of
+    /// its rows and pass alone).
     static SCRATCH: RefCell<Option<Box<dyn Any>>> = const { RefCell::new(None) };
 }
 
@@ -97,7 +99,39 @@ fn with_scratch<S: 'static, R>(f: impl FnOnce(&mut Scratch<S>) -> R) -> R {
     out
 }
 
-/// Renders rows of passes with the wavefront loop over one [`PathTracer`]'s scene,
+/// The paths a batch aims at: consecutive rows are grouped until they hold at least
+/// this many pixels. Batches of a few rows fill the lanes and packets better than one
+/// row does and spread the per-batch cost. Against one row per batch, one thread,
+/// callgrind: the dwarf close-up (`tests/peer/dwarf-closeup.scn`, rows of 120, 16
+/// passes) 2667.9 M → 2610.3 M instructions (−2.2 %), the bundled scene at 80×60
+/// (4 passes) 226.1 M → 220.1 M (−2.7 %); CPU time, fastest of 5 interleaved: the
+/// close-up's 128 passes 2.29 → 2.18 s, the bundled scene's 16 at 400×300 1.71 → 1.67 s.
+/// 2048 saved 0.5 % more instructions than 512 but leaves a small image few batches per
+/// pass to spread over threads (seven for 120×120), and a batch may not depend on the
+/// thread count.
+pub const BATCH_PATHS: usize = 512;
+
+/// The batches of one pass: `rows` (film row, its columns), in order, cut into runs of
+/// consecutive entries holding at least [`BATCH_PATHS`] columns each (the last may hold
+/// fewer). A function of `rows` alone, so of the image width and, under adaptive
+/// sampling, of the active pixels.
+pub fn batches<T: AsRef<[u32]>>(rows: &[(u32, T)]) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let (mut start, mut paths) = (0, 0);
+    for (i, (_, columns)) in rows.iter().enumerate() {
+        paths += columns.as_ref().len();
+        if paths >= BATCH_PATHS {
+            out.push(start..i + 1);
+            (start, paths) = (i + 1, 0);
+        }
+    }
+    if start < rows.len() {
+        out.push(start..rows.len());
+    }
+    out
+}
+
+/// Renders batches of rows with the wavefront loop over one [`PathTracer`]'s scene,
 /// backend and settings.
 pub struct Wavefront<'t, 'a> {
     tracer: &'t PathTracer<'a>,
@@ -109,18 +143,17 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         Wavefront { tracer }
     }
 
-    /// One radiance sample for each pixel of row `y` (0 = bottom) at the given `columns`
-    /// (all of them, or the pixels adaptive sampling keeps active) in `pass`, into
-    /// `radiance` (one slot per column, in order); with `surfaces`, each pixel's first
-    /// visible surface too ([`SurfaceSample::MISS`] where the camera ray misses). Returns
-    /// the rays traced.
+    /// One radiance sample for each pixel of a batch in `pass`: of `rows`, each a film
+    /// row `y` (0 = bottom) and the columns to render in it (all of them, or the pixels
+    /// adaptive sampling keeps active), into `radiance` (one slot per column, row after
+    /// row, in order); with `surfaces`, each pixel's first visible surface too
+    /// ([`SurfaceSample::MISS`] where the camera ray misses). Returns the rays traced.
     ///
     /// The stages run compiled for the widest instruction set the lanes use on this
     /// machine ([`with_widest_isa`]); the image is the same bits on any.
-    pub fn render_row<S: Sampler + 'static>(
+    pub fn render_batch<S: Sampler + 'static>(
         &self,
-        y: u32,
-        columns: &[u32],
+        rows: &[(u32, &[u32])],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -128,16 +161,15 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_row_stages::<S>(&mut (), y, columns, pass, seed, radiance, surfaces),
+            || self.render_batch_stages::<S>(&mut (), rows, pass, seed, radiance, surfaces),
         )
     }
 
-    /// [`Self::render_row`] without layers, its stages timed into `times` (for `pathlight
-    /// bench`; the image is the same).
-    pub fn render_row_timed<S: Sampler + 'static>(
+    /// [`Self::render_batch`] without layers, its stages timed into `times` (for
+    /// `pathlight bench`; the image is the same).
+    pub fn render_batch_timed<S: Sampler + 'static>(
         &self,
-        y: u32,
-        columns: &[u32],
+        rows: &[(u32, &[u32])],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -145,18 +177,16 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_row_stages::<S>(times, y, columns, pass, seed, radiance, None),
+            || self.render_batch_stages::<S>(times, rows, pass, seed, radiance, None),
         )
     }
 
-    /// [`Self::render_row`], the stages, reporting to `clock`, in this thread's arrays.
+    /// [`Self::render_batch`], the stages, reporting to `clock`, in this thread's arrays.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn render_row_stages<S: Sampler + 'static>(
+    fn render_batch_stages<S: Sampler + 'static>(
         &self,
         clock: &mut impl StageClock,
-        y: u32,
-        columns: &[u32],
+        rows: &[(u32, &[u32])],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -165,20 +195,19 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         with_scratch(
             #[inline(always)]
             |scratch: &mut Scratch<S>| {
-                self.render_row_in(scratch, clock, y, columns, pass, seed, radiance, surfaces)
+                self.render_batch_in(scratch, clock, rows, pass, seed, radiance, surfaces)
             },
         )
     }
 
-    /// [`Self::render_row_stages`] in the arrays of `scratch` (empty).
+    /// [`Self::render_batch_stages`] in the arrays of `scratch` (empty).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn render_row_in<S: Sampler>(
+    fn render_batch_in<S: Sampler>(
         &self,
         scratch: &mut Scratch<S>,
         clock: &mut impl StageClock,
-        y: u32,
-        columns: &[u32],
+        rows: &[(u32, &[u32])],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -188,33 +217,36 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let scene = t.scene;
         let mut counts = RayCounts::default();
         let n = radiance.len();
-        assert_eq!(columns.len(), n, "a radiance slot per column");
+        let columns = rows.iter().map(|(_, c)| c.len()).sum::<usize>();
+        assert_eq!(columns, n, "a radiance slot per column");
         let Scratch { paths, shadows } = scratch;
         clock.start();
 
         // Camera rays, and their closest hits in coherent packets.
         let camera = scene.camera.raster(scene.width, scene.height);
-        // Eight pixels at a time: their samplers' jitter and their rays in lanes (the
-        // numbers and rays of `camera_sample`), the rest one at a time.
-        let full = n - n % LANES;
-        for (run, xs) in columns[..full].chunks_exact(LANES).enumerate() {
-            let pixel = |j: usize| y as u64 * scene.width as u64 + xs[j] as u64;
-            let mut samplers: [S; LANES] =
-                std::array::from_fn(|j| S::start(seed, pixel(j), pass as u64));
-            let (u, v) = S::next_2d_x8(&mut samplers);
-            let x = F8::from_fn(|j| xs[j] as f32);
-            let dir = camera.dir_lanes(x, F8::splat(y as f32), u, v);
-            paths.sampler.extend(samplers);
-            for j in 0..LANES {
-                paths.pixel.push((run * LANES + j) as u32);
-                paths.ray.push(Ray::new(camera.eye(), dir.lane(j)));
+        // Row by row, eight pixels at a time: their samplers' jitter and their rays in
+        // lanes (the numbers and rays of `camera_sample`), the rest one at a time.
+        for &(y, columns) in rows {
+            let full = columns.len() - columns.len() % LANES;
+            for xs in columns[..full].chunks_exact(LANES) {
+                let pixel = |j: usize| y as u64 * scene.width as u64 + xs[j] as u64;
+                let mut samplers: [S; LANES] =
+                    std::array::from_fn(|j| S::start(seed, pixel(j), pass as u64));
+                let (u, v) = S::next_2d_x8(&mut samplers);
+                let x = F8::from_fn(|j| xs[j] as f32);
+                let dir = camera.dir_lanes(x, F8::splat(y as f32), u, v);
+                paths.sampler.extend(samplers);
+                for j in 0..LANES {
+                    paths.pixel.push(paths.ray.len() as u32);
+                    paths.ray.push(Ray::new(camera.eye(), dir.lane(j)));
+                }
             }
-        }
-        for (slot, &x) in columns.iter().enumerate().skip(full) {
-            let (sampler, ray) = camera_sample::<S>(&camera, scene.width, seed, x, y, pass);
-            paths.pixel.push(slot as u32);
-            paths.sampler.push(sampler);
-            paths.ray.push(ray);
+            for &x in &columns[full..] {
+                let (sampler, ray) = camera_sample::<S>(&camera, scene.width, seed, x, y, pass);
+                paths.pixel.push(paths.ray.len() as u32);
+                paths.sampler.push(sampler);
+                paths.ray.push(ray);
+            }
         }
         paths.fill_camera_paths();
         radiance.fill(Vec3::ZERO);
@@ -475,9 +507,29 @@ mod tests {
     use crate::sampler::SobolSampler;
     use crate::scene::{bundled_test_scene, load_scene};
 
+    /// Rows are grouped in order until a batch holds [`BATCH_PATHS`] columns; the last
+    /// batch takes what is left, and a row wider than that is a batch alone.
+    #[test]
+    fn batches_group_consecutive_rows_to_the_batch_size() {
+        let widths = [120, 120, 120, 120, 600, 10, 502, 3];
+        let rows: Vec<(u32, Vec<u32>)> = widths
+            .iter()
+            .enumerate()
+            .map(|(y, &w)| (y as u32, (0..w).collect()))
+            .collect();
+        assert_eq!(BATCH_PATHS, 512);
+        assert_eq!(batches(&rows), vec![0..5, 5..7, 7..8]);
+        assert_eq!(batches(&rows[..4]), vec![0..4]);
+        assert_eq!(
+            batches::<Vec<u32>>(&[]),
+            Vec::<std::ops::Range<usize>>::new()
+        );
+    }
+
     /// The stages compiled for the build's baseline (SSE2 on x86-64) and as
-    /// [`Wavefront::render_row`] runs them ([`with_widest_isa`]: AVX2 where the CPU has
-    /// it) give the same bits, row by row, on a diffuse and a glossy scene.
+    /// [`Wavefront::render_batch`] runs them ([`with_widest_isa`]: AVX2 where the CPU has
+    /// it) give the same bits, batch by batch (three rows each, the last row's columns
+    /// cut so that the lanes' remainder is taken), on a diffuse and a glossy scene.
     #[test]
     fn every_instruction_set_gives_the_same_rows() {
         let glossy = load_scene(std::path::Path::new(concat!(
@@ -495,16 +547,16 @@ mod tests {
                 let wavefront = Wavefront::new(&tracer);
                 let mut rays = 0;
                 for pass in 0..2 {
-                    for y in (0..scene.height).step_by(5) {
-                        let w = scene.width as usize;
+                    for y in (0..scene.height - 2).step_by(5) {
                         let xs: Vec<u32> = (0..scene.width).collect();
+                        let rows = [(y, &xs[..]), (y + 1, &xs[..]), (y + 2, &xs[3..])];
+                        let w = 3 * xs.len() - 3;
                         let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
                         let ca =
-                            wavefront.render_row::<SobolSampler>(y, &xs, pass, 3, &mut a, None);
-                        let cb = wavefront.render_row_stages::<SobolSampler>(
+                            wavefront.render_batch::<SobolSampler>(&rows, pass, 3, &mut a, None);
+                        let cb = wavefront.render_batch_stages::<SobolSampler>(
                             &mut (),
-                            y,
-                            &xs,
+                            &rows,
                             pass,
                             3,
                             &mut b,
