@@ -540,7 +540,7 @@ mod tests {
         // A small one (adaptive sampling's last pixels, say): 32 batches where it can.
         let small: Vec<_> = (0..33)
             .map(|i| 6 * i..6 * i + 6)
-            .chain([198..200])
+            .chain(std::iter::once(198..200))
             .collect();
         assert_eq!(batches(&rows(&[1; 200])), small);
         assert_eq!(batches(&rows(&[2, 0, 1])), vec![0..1, 1..3]);
