@@ -235,10 +235,7 @@ pub fn render_into(
             Some(surface_buf.as_mut_slice()).filter(|_| film.has_surface_layers());
         let mut work_items = Vec::with_capacity(ranges.len());
         for range in ranges {
-            let rows: Vec<(u32, &[u32])> = work.rows[range]
-                .iter()
-                .map(|(y, columns)| (*y, columns.as_slice()))
-                .collect();
+            let rows = &work.rows[range];
             let len = rows.iter().map(|(_, c)| c.len()).sum();
             let (radiance, rest) = std::mem::take(&mut radiance_rest).split_at_mut(len);
             radiance_rest = rest;
@@ -255,23 +252,23 @@ pub fn render_into(
                 let seed = settings.seed;
                 match (settings.path_loop, settings.sampler, groups) {
                     (PathLoop::Wavefront, SamplerKind::Independent, _) => wavefront
-                        .render_batch::<IndependentSampler>(
-                        &rows, pass, seed, radiance, surfaces,
+                        .render_batch::<IndependentSampler, _>(
+                        rows, pass, seed, radiance, surfaces,
                     ),
-                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::One) => {
-                        wavefront
-                            .render_batch::<SobolSampler<1>>(&rows, pass, seed, radiance, surfaces)
-                    }
-                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::Four) => {
-                        wavefront
-                            .render_batch::<SobolSampler<4>>(&rows, pass, seed, radiance, surfaces)
-                    }
+                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::One) => wavefront
+                        .render_batch::<SobolSampler<1>, _>(
+                        rows, pass, seed, radiance, surfaces,
+                    ),
+                    (PathLoop::Wavefront, SamplerKind::Sobol, ErrorGroups::Four) => wavefront
+                        .render_batch::<SobolSampler<4>, _>(
+                        rows, pass, seed, radiance, surfaces,
+                    ),
                     (PathLoop::Scalar, sampler, groups) => {
-                        let [(y, columns)] = rows[..] else {
+                        let [(y, columns)] = rows else {
                             unreachable!("the scalar loop renders a row at a time")
                         };
                         let row = Row {
-                            y,
+                            y: *y,
                             columns,
                             pass,
                             seed,

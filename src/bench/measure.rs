@@ -427,7 +427,7 @@ pub fn stage_profile(
         for batch in crate::integrator::batches(&rows) {
             let rows = &rows[batch];
             radiance.resize(rows.len() * columns.len(), crate::math::Vec3::ZERO);
-            wavefront.render_batch_timed::<SobolSampler>(
+            wavefront.render_batch_timed::<SobolSampler, _>(
                 rows,
                 pass,
                 seed,

@@ -162,9 +162,9 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ///
     /// The stages run compiled for the widest instruction set the lanes use on this
     /// machine ([`with_widest_isa`]); the image is the same bits on any.
-    pub fn render_batch<S: Sampler + 'static>(
+    pub fn render_batch<S: Sampler + 'static, C: AsRef<[u32]>>(
         &self,
-        rows: &[(u32, &[u32])],
+        rows: &[(u32, C)],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -172,15 +172,15 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_batch_stages::<S>(&mut (), rows, pass, seed, radiance, surfaces),
+            || self.render_batch_stages::<S, C>(&mut (), rows, pass, seed, radiance, surfaces),
         )
     }
 
     /// [`Self::render_batch`] without layers, its stages timed into `times` (for
     /// `pathlight bench`; the image is the same).
-    pub fn render_batch_timed<S: Sampler + 'static>(
+    pub fn render_batch_timed<S: Sampler + 'static, C: AsRef<[u32]>>(
         &self,
-        rows: &[(u32, &[u32])],
+        rows: &[(u32, C)],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -188,16 +188,16 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     ) -> RayCounts {
         with_widest_isa(
             #[inline(always)]
-            || self.render_batch_stages::<S>(times, rows, pass, seed, radiance, None),
+            || self.render_batch_stages::<S, C>(times, rows, pass, seed, radiance, None),
         )
     }
 
     /// [`Self::render_batch`], the stages, reporting to `clock`, in this thread's arrays.
     #[inline(always)]
-    fn render_batch_stages<S: Sampler + 'static>(
+    fn render_batch_stages<S: Sampler + 'static, C: AsRef<[u32]>>(
         &self,
         clock: &mut impl StageClock,
-        rows: &[(u32, &[u32])],
+        rows: &[(u32, C)],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -214,11 +214,11 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// [`Self::render_batch_stages`] in the arrays of `scratch` (empty).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn render_batch_in<S: Sampler>(
+    fn render_batch_in<S: Sampler, C: AsRef<[u32]>>(
         &self,
         scratch: &mut Scratch<S>,
         clock: &mut impl StageClock,
-        rows: &[(u32, &[u32])],
+        rows: &[(u32, C)],
         pass: u32,
         seed: u64,
         radiance: &mut [Vec3],
@@ -228,7 +228,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let scene = t.scene;
         let mut counts = RayCounts::default();
         let n = radiance.len();
-        let columns = rows.iter().map(|(_, c)| c.len()).sum::<usize>();
+        let columns = rows.iter().map(|(_, c)| c.as_ref().len()).sum::<usize>();
         assert_eq!(columns, n, "a radiance slot per column");
         let Scratch { paths, shadows } = scratch;
         clock.start();
@@ -237,7 +237,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let camera = scene.camera.raster(scene.width, scene.height);
         // Row by row, eight pixels at a time: their samplers' jitter and their rays in
         // lanes (the numbers and rays of `camera_sample`), the rest one at a time.
-        for &(y, columns) in rows {
+        for (y, columns) in rows {
+            let (y, columns) = (*y, columns.as_ref());
             let full = columns.len() - columns.len() % LANES;
             for xs in columns[..full].chunks_exact(LANES) {
                 let pixel = |j: usize| y as u64 * scene.width as u64 + xs[j] as u64;
@@ -577,8 +578,8 @@ mod tests {
                         let w = 3 * xs.len() - 3;
                         let (mut a, mut b) = (vec![Vec3::ZERO; w], vec![Vec3::ZERO; w]);
                         let ca =
-                            wavefront.render_batch::<SobolSampler>(&rows, pass, 3, &mut a, None);
-                        let cb = wavefront.render_batch_stages::<SobolSampler>(
+                            wavefront.render_batch::<SobolSampler, _>(&rows, pass, 3, &mut a, None);
+                        let cb = wavefront.render_batch_stages::<SobolSampler, _>(
                             &mut (),
                             &rows,
                             pass,
