@@ -116,7 +116,9 @@ pub const BATCH_PATHS: usize = 512;
 /// spread over them. (The dwarf close-up, 120×120, gets batches of four rows. Its 128
 /// passes at 2 threads, wall time, 5 runs interleaved: 0.91–0.92 s with batches of one
 /// row, 0.89 s of two (a 64th of the pass), 0.87 s of four (a 32nd), 0.86–0.87 s of five
-/// (512 alone).)
+/// (512 alone).) It costs small images some of the wider batches' gain: the bundled scene
+/// at 80×60, 4 passes, 223.3 M instructions with batches of two rows against 220.1 M with
+/// seven (512 alone), callgrind.
 pub const MIN_BATCHES: usize = 32;
 
 /// The batches of one pass: `rows` (film row, its columns), in order, cut into runs of
