@@ -414,9 +414,10 @@ fn rounds_of_shards_merge_and_resume_to_the_one_process_bytes() {
 }
 
 /// The figures of docs/adaptive.md: `cargo test --release --test adaptive closing_note --
-/// --ignored --nocapture` (about 4 minutes on 2 cores; the images go to
-/// `target/tmp/adaptive-figures/`). Per scene, against a 4096-pass reference
-/// (four groups, seed 99, its variance layer ranking the pixels by noise): an adaptive
+/// --ignored --nocapture` (about 6 minutes on 2 cores; the images go to
+/// `target/tmp/adaptive-figures/`). Per scene, against a 4096-pass reference (32768 for
+/// the caustic scene; four groups, seed 99, its variance layer ranking the pixels by
+/// noise, its own estimated relative error printed): an adaptive
 /// render to its end (or 15 s), then uniform passes (the default, one group) for the
 /// same wall time; the relative error, the RMSE and the share of the pixel-passes spent
 /// in the 10 % noisiest pixels; and the render time until the relative error is 2 % and
@@ -432,13 +433,21 @@ fn closing_note_numbers() {
         load_scene(std::path::Path::new(path)).unwrap().scene
     };
     (glossy.width, glossy.height) = (100, 75);
-    for (name, scene, t, budget) in [
-        ("bundled", bundled, 0.015, 15.0),
-        ("doorway", doorway(80, 60), 0.05, 15.0),
-        ("glossy", glossy, 0.02, 15.0),
+    let mut caustic = {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/caustic.scn");
+        load_scene(std::path::Path::new(path)).unwrap().scene
+    };
+    (caustic.width, caustic.height) = (64, 48);
+    // (name, scene, threshold, budget in seconds, reference passes): the caustic's
+    // reference is longer, its fireflies being what the comparison is about.
+    for (name, scene, t, budget, reference_passes) in [
+        ("bundled", bundled, 0.015, 15.0, 4096),
+        ("doorway", doorway(80, 60), 0.05, 15.0, 4096),
+        ("glossy", glossy, 0.02, 15.0, 4096),
+        ("caustic", caustic, 0.03, 15.0, 32768),
     ] {
         let accel = accel::build(BackendKind::Embree, &scene).unwrap();
-        let mut reference = settings(4096, 99, None);
+        let mut reference = settings(reference_passes, 99, None);
         reference.error_groups = ErrorGroups::Four;
         let ref_film = render::render(
             &scene,
@@ -461,6 +470,13 @@ fn closing_note_numbers() {
                 (s, i)
             })
             .collect();
+        // The reference's own relative error, from its variance layer (each pixel's
+        // mean's variance), over the same pixels and channels as `relative_error`.
+        let own = noise.iter().map(|x| x.0).sum::<f64>() / (3 * noise.len()) as f64;
+        println!(
+            "{name} reference: {reference_passes} passes, own relative error {:.4}",
+            own.sqrt()
+        );
         noise.sort_by(|a, b| b.0.total_cmp(&a.0));
         let noisiest: Vec<usize> = noise[..noise.len() / 10].iter().map(|x| x.1).collect();
         let rmse = |a: &Image| {
