@@ -47,6 +47,42 @@ fn hit_in(ray: &Ray, t: f32, geom: u32, prim: u32, u: f32, v: f32) -> Option<Hit
     })
 }
 
+/// Up to 8 rays as Embree's packet lanes: their fields, row by row (origin x, y, z,
+/// direction x, y, z, `tmin`, `tmax`; lane `j` is `rays[j]`, zeros past the batch), and
+/// which lanes Embree may see (`-1`: a valid ray inside [`EMBREE_FLT_LARGE`], as
+/// [`Ray::is_valid`] and [`in_embree_range`] decide; `0` otherwise and past the batch).
+/// The fields are moved as a transposition and the checks run lane-wise, which the
+/// compiler turns into vector instructions, rather than ray by ray.
+#[inline(always)]
+fn packet_lanes(rays: &[Ray]) -> ([[f32; 8]; 8], Valid8) {
+    let mut f = [[0.0f32; 8]; 8];
+    for (j, r) in rays.iter().take(8).enumerate() {
+        let v = [
+            r.origin.x, r.origin.y, r.origin.z, r.dir.x, r.dir.y, r.dir.z, r.tmin, r.tmax,
+        ];
+        for (row, x) in f.iter_mut().zip(v) {
+            row[j] = x;
+        }
+    }
+    let mut valid = Valid8::default();
+    for (j, lane) in valid.0.iter_mut().enumerate() {
+        let (o, d) = ([f[0][j], f[1][j], f[2][j]], [f[3][j], f[4][j], f[5][j]]);
+        let (tmin, tmax) = (f[6][j], f[7][j]);
+        let finite = o.iter().chain(&d).all(|x| x.is_finite());
+        let in_range = o.iter().chain(&d).all(|x| x.abs() <= EMBREE_FLT_LARGE);
+        let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+        let ok = j < rays.len() && finite && len2 > 0.0 && tmin >= 0.0 && tmin < tmax && in_range;
+        *lane = -i32::from(ok);
+    }
+    // The lanes Embree must not see hold zeros, as they did before it was told.
+    for row in &mut f {
+        for (x, &v) in row.iter_mut().zip(&valid.0) {
+            *x = if v != 0 { *x } else { 0.0 };
+        }
+    }
+    (f, valid)
+}
+
 impl Accel for EmbreeAccel {
     fn build(scene: &crate::scene::Scene) -> Result<Self, AccelError> {
         EmbreeAccel::with_config(&scene.shapes, &light_shapes(scene), None, BUILD_QUALITY)
@@ -132,22 +168,16 @@ impl EmbreeAccel {
         }
         // Lanes past the batch, and rays Embree must not see, stay invalid (0); their
         // fields are never read.
-        let mut valid = Valid8::default();
+        let (f, valid) = packet_lanes(rays);
         let mut rh = sys::RTCRayHit8::default();
-        for (i, ray) in rays.iter().enumerate() {
-            if !ray.is_valid() || !in_embree_range(ray) {
-                continue;
-            }
-            valid.0[i] = -1;
-            let r = &mut rh.ray;
-            (r.org_x[i], r.org_y[i], r.org_z[i]) = (ray.origin.x, ray.origin.y, ray.origin.z);
-            (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
-            (r.tnear[i], r.tfar[i], r.time[i]) = (ray.tmin, ray.tmax, 0.0);
-            (r.mask[i], r.id[i], r.flags[i]) = (u32::MAX, 0, 0);
-            rh.hit.geomID[i] = sys::RTC_INVALID_GEOMETRY_ID;
-            rh.hit.primID[i] = sys::RTC_INVALID_GEOMETRY_ID;
-            rh.hit.instID[0][i] = sys::RTC_INVALID_GEOMETRY_ID;
-        }
+        let r = &mut rh.ray;
+        [
+            r.org_x, r.org_y, r.org_z, r.dir_x, r.dir_y, r.dir_z, r.tnear, r.tfar,
+        ] = f;
+        r.mask = [u32::MAX; 8];
+        rh.hit.geomID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
+        rh.hit.primID = [sys::RTC_INVALID_GEOMETRY_ID; 8];
+        rh.hit.instID[0] = [sys::RTC_INVALID_GEOMETRY_ID; 8];
         if valid.0.iter().any(|&v| v != 0) {
             self.scene.intersect8(&valid, &mut rh, coherent);
         }
@@ -170,18 +200,17 @@ impl EmbreeAccel {
 
     /// [`Accel::occluded_except`] of up to 8 shadow rays as one `rtcOccluded8` packet.
     fn occluded_packet(&self, rays: &[Ray], except: &[u32], occluded: &mut [bool]) {
-        let mut valid = Valid8::default();
+        let (f, valid) = packet_lanes(rays);
         let mut r = sys::RTCRay8::default();
-        for (i, (ray, &shape)) in rays.iter().zip(except).enumerate() {
-            if !ray.is_valid() || !in_embree_range(ray) {
-                continue;
+        [
+            r.org_x, r.org_y, r.org_z, r.dir_x, r.dir_y, r.dir_z, r.tnear, r.tfar,
+        ] = f;
+        for (i, &shape) in except.iter().enumerate().take(8) {
+            if valid.0[i] != 0 {
+                let own = self.own_mask.get(shape as usize).copied().unwrap_or(0);
+                r.mask[i] = !own;
+                r.tfar[i] = occlusion_tfar(r.tfar[i]);
             }
-            valid.0[i] = -1;
-            let own = self.own_mask.get(shape as usize).copied().unwrap_or(0);
-            (r.org_x[i], r.org_y[i], r.org_z[i]) = (ray.origin.x, ray.origin.y, ray.origin.z);
-            (r.dir_x[i], r.dir_y[i], r.dir_z[i]) = (ray.dir.x, ray.dir.y, ray.dir.z);
-            (r.tnear[i], r.tfar[i], r.time[i]) = (ray.tmin, occlusion_tfar(ray), 0.0);
-            (r.mask[i], r.id[i], r.flags[i]) = (!own, 0, 0);
         }
         if valid.0.iter().any(|&v| v != 0) {
             self.scene.occluded8(&valid, &mut r);
@@ -197,7 +226,7 @@ impl EmbreeAccel {
         if !ray.is_valid() || !in_embree_range(ray) {
             return false;
         }
-        let mut r = embree_ray(ray, occlusion_tfar(ray), mask);
+        let mut r = embree_ray(ray, occlusion_tfar(ray.tmax), mask);
         self.scene.occluded1(&mut r);
         r.tfar == f32::NEG_INFINITY
     }
@@ -206,10 +235,10 @@ impl EmbreeAccel {
 /// Embree's closed `[tnear, tfar]` for an occlusion query over the half-open
 /// `[tmin, tmax)`: the float below a finite `tmax`.
 #[inline]
-fn occlusion_tfar(ray: &Ray) -> f32 {
-    if ray.tmax.is_finite() {
-        ray.tmax.next_down()
+fn occlusion_tfar(tmax: f32) -> f32 {
+    if tmax.is_finite() {
+        tmax.next_down()
     } else {
-        ray.tmax
+        tmax
     }
 }
