@@ -242,3 +242,45 @@ fn occlusion_tfar(tmax: f32) -> f32 {
         tmax
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Vec3;
+
+    /// The lane-wise checks of [`packet_lanes`] say what [`Ray::is_valid`] and
+    /// [`in_embree_range`] say, ray by ray, for the edge cases of each (NaN and infinite
+    /// components, a zero direction, a negative `tmin`, an empty interval, a component past
+    /// Embree's bound), and lanes past the batch are off with zero fields.
+    #[test]
+    fn packet_lanes_check_what_single_rays_check() {
+        let (o, d) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.0, 0.5, -1.0));
+        let big = 2.0 * EMBREE_FLT_LARGE;
+        let rays = [
+            Ray::new(o, d),
+            Ray::new(o, Vec3::new(f32::NAN, 0.0, 1.0)),
+            Ray::new(Vec3::new(f32::INFINITY, 0.0, 0.0), d),
+            Ray::new(o, Vec3::ZERO),
+            Ray::segment(o, d, -1.0, 2.0),
+            Ray::segment(o, d, 2.0, 2.0),
+            Ray::new(Vec3::new(0.0, big, 0.0), d),
+            Ray::new(o, Vec3::new(0.0, 0.0, -big)),
+            Ray::segment(o, d, 0.5, f32::INFINITY),
+            Ray::segment(o, d, f32::NAN, 1.0),
+        ];
+        for batch in [&rays[..8], &rays[2..], &rays[..3]] {
+            let (f, valid) = packet_lanes(batch);
+            for j in 0..8 {
+                let want = batch
+                    .get(j)
+                    .is_some_and(|r| r.is_valid() && in_embree_range(r));
+                assert_eq!(valid.0[j] != 0, want, "lane {j} of {:?}", batch.get(j));
+                if j >= batch.len() || !want {
+                    assert!(f.iter().all(|row| row[j] == 0.0), "lane {j} not zeroed");
+                }
+            }
+        }
+        let (_, valid) = packet_lanes(&rays[..1]);
+        assert_eq!(valid.0, [-1, 0, 0, 0, 0, 0, 0, 0]);
+    }
+}
