@@ -4,9 +4,12 @@
 //! triangles use the watertight test of Woop, Benthin and Wald here (brute force and
 //! obvhs), and Embree's own watertight test there.
 //!
-//! Every function returns the smallest `t` in `[tmin, tmax)`.
+//! Every function returns the smallest `t` in `[tmin, tmax)`. Spheres and cylinders are
+//! written once over the lane types ([`sphere_lanes`], [`PreparedCylinder::hit_lanes`]):
+//! one ray is the one-lane case, and a packet's eight rays in lanes round as one does.
 #![forbid(unsafe_code)]
 
+use crate::lanes::{Bits, Mask, Real, V3};
 use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, CylinderPart, Sphere};
 
@@ -17,22 +20,64 @@ use crate::scene::{Cylinder, CylinderPart, Sphere};
 /// from the perpendicular distance to the centre, and the far root from the near one, so
 /// tiny spheres far from the origin and rays starting on the surface stay accurate.
 pub fn intersect_sphere(ray: &Ray, s: &Sphere) -> Option<f32> {
+    let (hit, t) = sphere_lanes(RayLanes::from(ray), s);
+    hit.then_some(t)
+}
+
+/// Rays in lanes (one per lane, `f32` for one): origin, direction and `[tmin, tmax)`.
+#[derive(Clone, Copy, Debug)]
+pub struct RayLanes<R> {
+    pub origin: V3<R>,
+    pub dir: V3<R>,
+    pub tmin: R,
+    pub tmax: R,
+}
+
+impl From<&Ray> for RayLanes<f32> {
+    #[inline(always)]
+    fn from(r: &Ray) -> Self {
+        RayLanes {
+            origin: r.origin.into(),
+            dir: r.dir.into(),
+            tmin: r.tmin,
+            tmax: r.tmax,
+        }
+    }
+}
+
+/// [`intersect_sphere`] in lanes: where each lane's ray hits, and its `t` there (any
+/// value elsewhere). Every lane rounds as the one-lane case does (the same operations in
+/// the same order), so a ray gets the same bits whichever lanes it is traced in.
+#[inline(always)]
+pub fn sphere_lanes<R: Real>(ray: RayLanes<R>, s: &Sphere) -> (R::Mask, R) {
     let d = ray.dir;
     let a = d.dot(d);
-    let f = ray.origin - s.center;
+    let f = ray.origin - V3::splat(s.center);
     let b = -f.dot(d); // half of −b in the usual notation
-    let r2 = s.radius * s.radius;
+    let r2 = R::splat(s.radius * s.radius);
     // |f − (f·d/a) d|² without cancellation.
-    let perp = f + (b / a) * d;
+    let perp = f + d * (b / a);
     let disc = r2 - perp.dot(perp);
-    if disc.is_nan() || disc < 0.0 {
-        return None;
-    }
+    // A NaN discriminant is no hit.
+    let real = disc.ge(R::splat(0.0));
     let c = f.dot(f) - r2;
-    let q = b + b.signum() * (a * disc).sqrt();
-    let (t0, t1) = if q == 0.0 { (0.0, 0.0) } else { (c / q, q / a) };
-    let (t0, t1) = if t0 <= t1 { (t0, t1) } else { (t1, t0) };
-    first_in(ray, t0, t1)
+    let q = b + signum(b) * (a * disc).sqrt();
+    let zero = q.eq(R::splat(0.0));
+    let t0 = R::select(zero, R::splat(0.0), c / q);
+    let t1 = R::select(zero, R::splat(0.0), q / a);
+    let ordered = t0.le(t1);
+    let (t0, t1) = (R::select(ordered, t0, t1), R::select(ordered, t1, t0));
+    let in0 = t0.ge(ray.tmin) & t0.lt(ray.tmax);
+    let in1 = t1.ge(ray.tmin) & t1.lt(ray.tmax);
+    (real & (in0 | in1), R::select(in0, t0, t1))
+}
+
+/// `f32::signum` per lane: ±1 with the sign of `x` (of a zero too), NaN for NaN.
+#[inline(always)]
+fn signum<R: Real>(x: R) -> R {
+    let one =
+        R::from_bits((x.to_bits() & R::Bits::splat(0x8000_0000)) | R::Bits::splat(1f32.to_bits()));
+    R::select(x.eq(x), one, x)
 }
 
 /// Ray–capped-cylinder intersection: the side and the two end disks.
@@ -68,51 +113,57 @@ impl PreparedCylinder {
 
     /// [`intersect_cylinder`] of this cylinder.
     pub fn intersect(&self, ray: &Ray) -> Option<(f32, CylinderPart)> {
+        let (hit, t, part) = self.hit_lanes(RayLanes::from(ray))?;
+        hit.then(|| (t, CylinderPart::from_u32(part)))
+    }
+
+    /// [`Self::intersect`] in lanes: where each lane's ray hits, its `t` and the part
+    /// hit (as `u32`) there; `None` for a degenerate cylinder (no lane hits). Every lane
+    /// rounds as the one-lane case does.
+    #[inline(always)]
+    pub fn hit_lanes<R: Real>(&self, ray: RayLanes<R>) -> Option<(R::Mask, R, R::Bits)> {
         let (c, len, a) = (self, self.len, self.a);
         if len.is_nan() || len <= 0.0 {
             return None;
         }
-        let o = ray.origin - c.base;
+        let s = R::splat;
+        let av = V3::<R>::splat(a);
+        let o = ray.origin - V3::splat(c.base);
         let d = ray.dir;
-        let mut best: Option<(f32, CylinderPart)> = None;
-        let mut take = |t: f32, part: CylinderPart| {
-            if t >= ray.tmin && t < ray.tmax && best.is_none_or(|(bt, _)| t < bt) {
-                best = Some((t, part));
-            }
+        let r2 = c.radius * c.radius;
+        // The closest so far: where one is, its t and part.
+        let mut hit = R::Mask::splat(false);
+        let mut best = s(0.0);
+        let mut part = R::Bits::splat(0);
+        let mut take = |ok: R::Mask, t: R, p: CylinderPart| {
+            let closer = ok & t.ge(ray.tmin) & t.lt(ray.tmax) & (!hit | t.lt(best));
+            best = R::select(closer, t, best);
+            part = R::Bits::select(closer, R::Bits::splat(p as u32), part);
+            hit = hit | closer;
         };
         // Side: |(o + t d) − ((o + t d)·a) a|² = r², for 0 ≤ h ≤ len.
-        let od = o - o.dot(a) * a;
-        let dd = d - d.dot(a) * a;
+        let od = o - av * o.dot(av);
+        let dd = d - av * d.dot(av);
         let qa = dd.dot(dd);
-        if qa > 0.0 {
-            let qb = -od.dot(dd);
-            let perp = od + (qb / qa) * dd;
-            let disc = c.radius * c.radius - perp.dot(perp);
-            if disc >= 0.0 {
-                let qc = od.dot(od) - c.radius * c.radius;
-                let q = qb + qb.signum() * (qa * disc).sqrt();
-                if q != 0.0 {
-                    for t in [qc / q, q / qa] {
-                        let h = (o + t * d).dot(a);
-                        if (0.0..=len).contains(&h) {
-                            take(t, CylinderPart::Side);
-                        }
-                    }
-                }
-            }
+        let qb = -od.dot(dd);
+        let perp = od + dd * (qb / qa);
+        let disc = s(r2) - perp.dot(perp);
+        let qc = od.dot(od) - s(r2);
+        let q = qb + signum(qb) * (qa * disc).sqrt();
+        let side = qa.gt(s(0.0)) & disc.ge(s(0.0)) & !q.eq(s(0.0));
+        for t in [qc / q, q / qa] {
+            let h = (o + d * t).dot(av);
+            take(side & h.ge(s(0.0)) & h.le(s(len)), t, CylinderPart::Side);
         }
         // Caps: the planes h = 0 and h = len, inside radius r.
-        let dn = d.dot(a);
-        if dn != 0.0 {
-            for (h, part) in [(0.0, CylinderPart::Base), (len, CylinderPart::Top)] {
-                let t = (h - o.dot(a)) / dn;
-                let p = o + t * d - h * a;
-                if p.length_squared() <= c.radius * c.radius {
-                    take(t, part);
-                }
-            }
+        let dn = d.dot(av);
+        let caps = !dn.eq(s(0.0));
+        for (h, p) in [(0.0, CylinderPart::Base), (len, CylinderPart::Top)] {
+            let t = (s(h) - o.dot(av)) / dn;
+            let q = o + d * t - V3::splat(h * a);
+            take(caps & q.length_squared().le(s(r2)), t, p);
         }
-        best
+        Some((hit, best, part))
     }
 }
 
@@ -255,16 +306,6 @@ fn t_error_bound(pa: Vec3, pb: Vec3, pc: Vec3, eu: f32, ev: f32, ew: f32, inv_de
     3.0 * (gamma(3.0) * max_e * max_z + delta_e * max_z + delta_z * max_e) * inv_det.abs()
 }
 
-fn first_in(ray: &Ray, t0: f32, t1: f32) -> Option<f32> {
-    if t0 >= ray.tmin && t0 < ray.tmax {
-        Some(t0)
-    } else if t1 >= ray.tmin && t1 < ray.tmax {
-        Some(t1)
-    } else {
-        None
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -358,6 +399,84 @@ mod tests {
         assert_eq!(part, CylinderPart::Side);
         // Past the end: misses.
         assert!(intersect_cylinder(&Ray::new(Vec3::new(-3.0, 0.0, 2.5), Vec3::X), &c).is_none());
+    }
+
+    /// Eight rays in lanes find what each finds alone, bit for bit (hit or miss, `t`, the
+    /// cylinder's part), for random rays and the edge cases of the branches the one-ray
+    /// code takes (no real root, a zero root, a ray along the axis or across it, NaN
+    /// and zero directions, an empty interval), compiled for the baseline and for the
+    /// widest instruction set.
+    #[test]
+    fn lanes_hit_what_one_ray_hits() {
+        use crate::lanes::{F8, LANES, with_widest_isa};
+        let s = Sphere {
+            center: Vec3::new(0.5, -1.0, 3.0),
+            radius: 1.25,
+            material: 0,
+        };
+        let c = Cylinder {
+            base: Vec3::new(-0.5, 0.2, 2.0),
+            axis: Vec3::new(0.3, 0.4, 2.0),
+            radius: 0.75,
+            material: 0,
+        };
+        let pc = PreparedCylinder::new(&c);
+        let a = c.axis.normalize();
+        let mut rays = vec![
+            Ray::new(s.center + Vec3::new(0.0, 0.0, s.radius), Vec3::Z),
+            Ray::new(s.center - Vec3::new(0.0, 0.0, 3.0), Vec3::Z),
+            Ray::new(s.center + Vec3::new(s.radius, 0.0, -3.0), Vec3::Z),
+            Ray::new(c.base - a, a),
+            Ray::new(c.base + 0.5 * c.axis - 2.0 * Vec3::X, a.cross(Vec3::Z)),
+            Ray::new(c.base + 0.5 * c.axis, a.cross(Vec3::X)),
+            Ray::new(Vec3::ZERO, Vec3::new(f32::NAN, 0.0, 1.0)),
+            Ray::new(Vec3::ZERO, Vec3::ZERO),
+            Ray::segment(Vec3::ZERO, Vec3::Z, 3.0, 3.0),
+            Ray::segment(s.center, Vec3::X, 0.0, s.radius),
+        ];
+        let mut rng = crate::sampler::IndependentSampler::new(9, 0, 0);
+        let mut v = |k: f32| {
+            Vec3::new(rng.next_1d(), rng.next_1d(), rng.next_1d()) * 2.0 * k - Vec3::splat(k)
+        };
+        for _ in 0..4000 {
+            let o = v(4.0) + Vec3::new(0.0, 0.0, 2.5);
+            let target = v(1.5) + Vec3::new(0.0, -0.4, 3.0);
+            rays.push(Ray::new(o, (target - o) * (0.5 + v(1.0).x.abs())));
+        }
+        let (mut hits, mut n) = (0, 0);
+        for group in rays.chunks_exact(LANES) {
+            let lane = |f: &dyn Fn(&Ray) -> f32| F8::from_fn(|i| f(&group[i]));
+            let r = RayLanes {
+                origin: V3::new(
+                    lane(&|r| r.origin.x),
+                    lane(&|r| r.origin.y),
+                    lane(&|r| r.origin.z),
+                ),
+                dir: V3::new(lane(&|r| r.dir.x), lane(&|r| r.dir.y), lane(&|r| r.dir.z)),
+                tmin: lane(&|r| r.tmin),
+                tmax: lane(&|r| r.tmax),
+            };
+            let plain = (sphere_lanes(r, &s), pc.hit_lanes(r).unwrap());
+            let widest = with_widest_isa(|| (sphere_lanes(r, &s), pc.hit_lanes(r).unwrap()));
+            for ((sh, st), (ch, ct, cp)) in [plain, widest] {
+                for (i, ray) in group.iter().enumerate() {
+                    let one = intersect_sphere(ray, &s);
+                    assert_eq!(
+                        sh.get(i).then(|| st.0[i].to_bits()),
+                        one.map(f32::to_bits),
+                        "{ray:?}"
+                    );
+                    let one = pc.intersect(ray);
+                    let lanes = ch
+                        .get(i)
+                        .then(|| (ct.0[i].to_bits(), CylinderPart::from_u32(cp.0[i])));
+                    assert_eq!(lanes, one.map(|(t, p)| (t.to_bits(), p)), "{ray:?}");
+                    hits += usize::from(sh.get(i)) + usize::from(ch.get(i));
+                    n += 2;
+                }
+            }
+        }
+        assert!(hits > n / 5 && hits < 4 * n / 5, "{hits} hits of {n}");
     }
 
     #[test]

@@ -106,6 +106,8 @@ pub trait Real:
     fn gt(self, o: Self) -> Self::Mask;
     /// `self ≥ o`.
     fn ge(self, o: Self) -> Self::Mask;
+    /// `self == o` (false where either is NaN).
+    fn eq(self, o: Self) -> Self::Mask;
     /// Neither infinite nor NaN.
     fn is_finite(self) -> Self::Mask;
     /// `t` where `m`, else `f`.
@@ -215,6 +217,10 @@ impl Real for f32 {
     #[inline(always)]
     fn le(self, o: Self) -> bool {
         self <= o
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
     }
     #[inline(always)]
     fn gt(self, o: Self) -> bool {

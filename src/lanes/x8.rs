@@ -206,6 +206,10 @@ impl Real for F8 {
         compare(self, o, |a, b| a >= b)
     }
     #[inline(always)]
+    fn eq(self, o: Self) -> M8 {
+        compare(self, o, |a, b| a == b)
+    }
+    #[inline(always)]
     fn is_finite(self) -> M8 {
         // Finite: the exponent is not all ones.
         M8(from_fn(|i| {

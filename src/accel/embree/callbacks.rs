@@ -1,12 +1,18 @@
 //! Spheres and capped cylinders as Embree user geometries: the bounds, intersect and
 //! occluded callbacks. They call the exact routines of [`crate::accel::shapes`], so
-//! every backend resolves these shapes with the same arithmetic.
+//! every backend resolves these shapes with the same arithmetic. An 8-wide packet is
+//! tested in lanes, all eight rays at once ([`shapes::sphere_lanes`],
+//! [`PreparedCylinder::hit_lanes`]: the same bits as one ray): Embree calls a callback
+//! with about two valid lanes of eight on the bundled scene, but one 8-wide evaluation
+//! costs less than two scalar ones (the bundled scene, 64 passes at 2 threads, CPU time
+//! fastest of 4 interleaved: 5.16 s against 5.38 s; wall 2.95 s against 3.03 s).
 //!
 //! Each user geometry has one primitive; its user pointer points to a [`UserShape`]
 //! owned (boxed) by the `EmbreeAccel`, which releases the Embree scene before it.
 
 use super::compat;
-use crate::accel::shapes::{self, PreparedCylinder};
+use crate::accel::shapes::{self, PreparedCylinder, RayLanes};
+use crate::lanes::{Bits, F8, Mask, Real, V3, with_widest_isa};
 use crate::math::{Ray, Vec3};
 use crate::scene::{Cylinder, Sphere};
 use embree_sys as sys;
@@ -27,6 +33,23 @@ impl UserShape {
         match self {
             UserShape::Sphere(s) => shapes::intersect_sphere(ray, s).map(|t| (t, 0)),
             UserShape::Cylinder(_, c) => c.intersect(ray).map(|(t, part)| (t, part as u32)),
+        }
+    }
+
+    /// [`Self::intersect`] in lanes: where each lane's ray hits, its `t` and `prim`
+    /// there (the same bits as one lane).
+    #[inline(always)]
+    fn hit_lanes<R: Real>(&self, ray: RayLanes<R>) -> (R::Mask, R, R::Bits) {
+        match self {
+            UserShape::Sphere(s) => {
+                let (hit, t) = shapes::sphere_lanes(ray, s);
+                (hit, t, R::Bits::splat(0))
+            }
+            UserShape::Cylinder(_, c) => c.hit_lanes(ray).unwrap_or((
+                R::Mask::splat(false),
+                R::splat(0.0),
+                R::Bits::splat(0),
+            )),
         }
     }
 
@@ -88,6 +111,24 @@ unsafe fn read_ray(ray: *mut f32, n: usize, i: usize) -> Ray {
     }
 }
 
+/// The rays of an 8-wide packet in lanes, `tfar` through `tmax` (lanes that are not
+/// valid hold whatever the packet holds there).
+///
+/// # Safety
+/// `ray` points to an `RTCRay8` (or the ray part of an `RTCRayHit8`).
+#[inline(always)]
+unsafe fn read_rays8(ray: *const f32, tmax: impl Fn(f32) -> f32) -> RayLanes<F8> {
+    // SAFETY: an `RTCRay8` holds 12 fields of 8 floats each; these are the first 9.
+    let f = |k: usize| F8(unsafe { *(ray.add(k * 8) as *const [f32; 8]) });
+    let v = |k: usize| V3::new(f(k), f(k + 1), f(k + 2));
+    RayLanes {
+        origin: v(ORG_X),
+        dir: v(DIR_X),
+        tmin: f(TNEAR),
+        tmax: F8(f(TFAR).0.map(tmax)),
+    }
+}
+
 /// The bounds callback (one primitive per geometry).
 pub unsafe extern "C" fn bounds(args: *const sys::RTCBoundsFunctionArguments) {
     // SAFETY: Embree passes valid arguments; the user pointer is the `UserShape` set
@@ -124,13 +165,24 @@ pub unsafe extern "C" fn intersect(args: *const sys::RTCIntersectFunctionNArgume
         let ctx = &*(args.context as *const compat::QueryContext);
         let rays = args.rayhit as *mut f32;
         let hits = rays.add(HIT_OFFSET * n);
+        // Packets in lanes, all eight at once; other widths ray by ray.
+        let packet = (n == 8).then(|| {
+            let r = read_rays8(rays, |t| t);
+            with_widest_isa(
+                #[inline(always)]
+                || shape.hit_lanes(r),
+            )
+        });
         for i in 0..n {
             let valid = &mut *args.valid.add(i);
             if *valid == 0 {
                 continue;
             }
-            let ray = read_ray(rays, n, i);
-            let Some((t, prim)) = shape.intersect(&ray) else {
+            let found = match packet {
+                Some((hit, t, prim)) => hit.get(i).then(|| (t.0[i], prim.0[i])),
+                None => shape.intersect(&read_ray(rays, n, i)),
+            };
+            let Some((t, prim)) = found else {
                 compat::on_miss(valid);
                 continue;
             };
@@ -158,16 +210,29 @@ pub unsafe extern "C" fn occluded(args: *const sys::RTCOccludedFunctionNArgument
         let n = args.N as usize;
         let shape = &*(args.geometryUserPtr as *const UserShape);
         let rays = args.ray as *mut f32;
+        // Occlusion rays are traced with `tfar = next_down(tmax)` so that Embree's
+        // closed interval matches `[tmin, tmax)`; undo it for the half-open test.
+        let packet = (n == 8).then(|| {
+            let r = read_rays8(rays, f32::next_up);
+            with_widest_isa(
+                #[inline(always)]
+                || shape.hit_lanes(r).0,
+            )
+        });
         for i in 0..n {
             let valid = &mut *args.valid.add(i);
             if *valid == 0 {
                 continue;
             }
-            let mut ray = read_ray(rays, n, i);
-            // Occlusion rays are traced with `tfar = next_down(tmax)` so that Embree's
-            // closed interval matches `[tmin, tmax)`; undo it for the half-open test.
-            ray.tmax = ray.tmax.next_up();
-            if shape.intersect(&ray).is_some() {
+            let blocked = match packet {
+                Some(hit) => hit.get(i),
+                None => {
+                    let mut ray = read_ray(rays, n, i);
+                    ray.tmax = ray.tmax.next_up();
+                    shape.intersect(&ray).is_some()
+                }
+            };
+            if blocked {
                 *lane(rays, n, TFAR, i) = f32::NEG_INFINITY;
             } else {
                 compat::on_miss(valid);

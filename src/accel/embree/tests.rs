@@ -2,7 +2,7 @@ use super::*;
 use crate::accel::brute::BruteAccel;
 use crate::accel::{Accel, COHERENT_BATCH};
 use crate::math::{Ray, Vec3};
-use crate::scene::{Cylinder, CylinderPart, Sphere};
+use crate::scene::{Cylinder, CylinderPart, Hit, Sphere};
 
 fn build(shapes: &[Shape]) -> EmbreeAccel {
     match EmbreeAccel::with_config(shapes, &[], None, BUILD_QUALITY) {
@@ -575,4 +575,66 @@ fn incoherent_batches_answer_as_single_rays() {
         occlusion_same as f64 >= 0.999 * n as f64,
         "{occlusion_same} of {n} occlusions"
     );
+}
+
+/// Spheres and cylinders answer 8-wide packets in lanes: every closest hit (shape, part,
+/// `t` bit for bit) and every occlusion is what the same ray finds alone, in a scene of
+/// user geometries only (no triangle whose edges packet kernels may round differently).
+/// Batches of 13, so that packets are partial; shadow rays end at half the hit distance,
+/// just past it and at it (the interval is half-open), every other one masking out the
+/// shape it hit.
+#[test]
+fn user_geometry_packets_answer_as_single_rays() {
+    let mut rng = SplitMix(7);
+    let shapes: Vec<Shape> = mixed_scene(&mut rng)
+        .into_iter()
+        .filter(|s| !matches!(s, Shape::Mesh(_)))
+        .collect();
+    let accel = build(&shapes);
+    let rays: Vec<Ray> = (0..6000)
+        .map(|_| {
+            let o = rng.vec(-9.0, 9.0);
+            Ray::new(o, rng.vec(-6.0, 6.0) - o)
+        })
+        .collect();
+    let (mut n, mut hit, mut blocked) = (0, 0, 0);
+    for batch in rays.chunks(13) {
+        let mut hits = vec![None; batch.len()];
+        accel.intersect_batch(batch, &mut hits);
+        let single: Vec<Option<Hit>> = batch.iter().map(|r| accel.intersect(r)).collect();
+        assert_eq!(hits, single, "closest hits of a batch");
+        let shadows: Vec<Ray> = batch
+            .iter()
+            .zip(&hits)
+            .enumerate()
+            .map(|(i, (r, h))| Ray {
+                tmax: h.map_or(1.0, |h| match i % 3 {
+                    0 => 0.5 * h.t,
+                    1 => h.t.next_up(),
+                    _ => h.t,
+                }),
+                ..*r
+            })
+            .collect();
+        let except: Vec<u32> = (0..batch.len())
+            .map(|i| match hits[i] {
+                Some(h) if i % 2 == 0 => h.geom,
+                _ => u32::MAX,
+            })
+            .collect();
+        let mut occluded = vec![false; batch.len()];
+        accel.occluded_batch(&shadows, &except, &mut occluded);
+        for i in 0..batch.len() {
+            let one = accel.occluded_except(&shadows[i], except[i]);
+            assert_eq!(occluded[i], one, "occlusion of {:?}", shadows[i]);
+            n += 1;
+            hit += usize::from(hits[i].is_some());
+            blocked += usize::from(occluded[i]);
+        }
+    }
+    assert!(
+        hit > n / 5 && blocked > hit / 5,
+        "{hit} hits, {blocked} blocked of {n}"
+    );
+    assert!(blocked < hit, "{blocked} blocked of {hit} hits");
 }
