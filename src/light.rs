@@ -45,10 +45,10 @@ pub trait Light {
 
 impl Light for SphereLight {
     fn sample_area(&self, u: Vec2) -> LightSample {
-        let n = uniform_sphere(u);
+        let (p, n) = sample_sphere_area(V3::from(self.center), self.radius, (u.x, u.y));
         LightSample {
-            p: self.center + self.radius * n,
-            n,
+            p: p.into(),
+            n: n.into(),
         }
     }
 
@@ -76,6 +76,14 @@ impl Light for SphereLight {
         }
         cone_pdf(one_minus_cos_max(r2, dc2))
     }
+}
+
+/// [`Light::sample_area`] of the sphere (`center`, `radius`) in lanes, from the numbers
+/// `u`: the point and the outward unit normal there.
+#[inline(always)]
+pub fn sample_sphere_area<R: Real>(center: V3<R>, radius: R, u: (R, R)) -> (V3<R>, V3<R>) {
+    let n = uniform_sphere_lanes(u);
+    (center + n * radius, n)
 }
 
 /// A direction towards a sphere light, in lanes ([`sample_cone`]).
@@ -143,6 +151,12 @@ fn cone_pdf<R: Real>(one_minus_cos_max: R) -> R {
 /// `GeometryFactor(P, L) = |N_P·D · N_L·D| / |D|⁴` with `D = L − P`: the Jacobian
 /// `cosθ_P cosθ_L / |D|²` between light area and projected solid angle at `P`.
 pub fn geometry_factor(p: Vec3, n_p: Vec3, l: Vec3, n_l: Vec3) -> f32 {
+    geometry_factor_lanes(p.into(), n_p.into(), l.into(), n_l.into())
+}
+
+/// [`geometry_factor`] in lanes.
+#[inline(always)]
+pub fn geometry_factor_lanes<R: Real>(p: V3<R>, n_p: V3<R>, l: V3<R>, n_l: V3<R>) -> R {
     let d = l - p;
     let d2 = d.length_squared();
     (n_p.dot(d) * n_l.dot(d)).abs() / (d2 * d2)
@@ -150,10 +164,17 @@ pub fn geometry_factor(p: Vec3, n_p: Vec3, l: Vec3, n_l: Vec3) -> f32 {
 
 /// A direction uniform on the unit sphere.
 pub fn uniform_sphere(u: Vec2) -> Vec3 {
-    let z = 1.0 - 2.0 * u.x;
-    let r = (1.0 - z * z).max(0.0).sqrt();
-    let phi = 2.0 * PI * u.y;
-    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    uniform_sphere_lanes((u.x, u.y)).into()
+}
+
+/// [`uniform_sphere`] in lanes: `z = 1 − 2u₀` and the azimuth `2π u₁`.
+#[inline(always)]
+pub fn uniform_sphere_lanes<R: Real>(u: (R, R)) -> V3<R> {
+    let one = R::splat(1.0);
+    let z = one - R::splat(2.0) * u.0;
+    let r = (one - z * z).max(R::splat(0.0)).sqrt();
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    V3::new(r * cos_p, r * sin_p, z)
 }
 
 #[cfg(test)]

@@ -1,26 +1,26 @@
-//! The wavefront's stages eight paths at a time: `SampleLight` (MIS) and roulette with
-//! `SampleBRDF`, in [`F8`] lanes.
+//! The wavefront's stages eight paths at a time: `SampleLight` (MIS or explicit) and
+//! roulette with `SampleBRDF`, in [`F8`] lanes.
 //!
 //! The arithmetic is the scalar loop's own, written once over the lane type: the
 //! sampler's draws ([`Sampler::next_2d_x8`]), the cone sampling of a sphere light
 //! ([`sample_cone`]), the BRDFs ([`BrdfLanes`]: Lambertian and GGX glossy), the power
-//! heuristic and the ray-origin offset. Each lane
+//! heuristic, the area sampling of a sphere light and its geometry factor, and the
+//! ray-origin offset. Each lane
 //! rounds as the scalar operation does, and the decisions (a light sample refused, a
 //! path absorbed) are the scalar loop's comparisons, NaN cases included, so a lane ends
 //! with the bits the scalar loop gives that path. What stays scalar per lane: the light
 //! picked (a table look-up), and what the lanes do not cover: Phong and Beckmann lobes
-//! (their eval and pdf lane by lane, their `SampleBRDF` path by path) and explicit light
-//! sampling, which take the scalar loop's functions.
+//! (their eval and pdf lane by lane, their `SampleBRDF` path by path), which take the
+//! scalar loop's functions.
 
 use super::super::PathTracer;
 use super::super::path::{SHADOW_RAY_SHRINK, power_heuristic};
-use crate::integrator::Strategy;
 use crate::lanes::{F8, M8, Mask, Real, U8, V3};
-use crate::light::sample_cone;
+use crate::light::{Light, geometry_factor_lanes, sample_cone, sample_sphere_area};
 use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
-use crate::scene::SurfacePoint;
+use crate::scene::{SphereLight, SurfacePoint};
 
 /// Eight surface points and their `wo`, in lanes.
 pub(super) struct SurfaceLanes {
@@ -105,23 +105,18 @@ fn eval_pdf(
     }
 }
 
-/// `SampleLight` with MIS for eight paths ([`PathTracer::connect_light`] under
-/// [`Strategy::Mis`], in lanes, the BRDFs `brdf` in `lanes` where they are); `None` for
-/// the other strategies (the caller takes the
-/// scalar stage) and for a scene without lights (no numbers drawn, as in the scalar loop).
+/// The light each of eight paths connects to (`pick_light` in lanes: uniformly, no
+/// number with one light) and the two numbers for the point on it; `None` without
+/// lights (no number drawn, as in the scalar loop).
 #[inline(always)]
-pub(super) fn connect_light_mis<S: Sampler>(
-    t: &PathTracer<'_>,
-    at: &SurfaceLanes,
-    brdf: &[SurfaceBrdf; 8],
-    lanes: Option<&BrdfLanes>,
+fn pick_lights<'s, S: Sampler>(
+    t: &'s PathTracer<'_>,
     samplers: &mut [S; 8],
-) -> Option<LinkLanes> {
+) -> Option<([&'s SphereLight; 8], (F8, F8))> {
     let lights = &t.scene.lights;
-    if t.strategy != Strategy::Mis || lights.is_empty() {
+    if lights.is_empty() {
         return None;
     }
-    // pick_light: a light uniformly (no number with one light), then two for the point.
     let n = lights.len();
     let pick = if n > 1 {
         S::next_1d_x8(samplers)
@@ -134,36 +129,101 @@ pub(super) fn connect_light_mis<S: Sampler>(
     } else {
         [0; 8]
     };
-    let light = |i: usize| &lights[index[i]];
-    let center = V3::from_fn(|i| light(i).center);
-    let radius = F8::from_fn(|i| light(i).radius);
-    let radiance = V3::from_fn(|i| light(i).radiance);
+    Some((std::array::from_fn(|i| &lights[index[i]]), u))
+}
+
+/// No light connection in any lane.
+#[inline(always)]
+fn no_links(v: V3<F8>) -> LinkLanes {
+    LinkLanes {
+        valid: M8::splat(false),
+        origin: v,
+        dir: v,
+        light_shape: U8::from_fn(|_| 0),
+        value: v,
+    }
+}
+
+/// The shadow segments from eight surface points to the points `point` on their lights,
+/// carrying `value` where `valid`.
+#[inline(always)]
+fn links(
+    at: &SurfaceLanes,
+    light: &[&SphereLight; 8],
+    valid: M8,
+    point: V3<F8>,
+    value: V3<F8>,
+) -> LinkLanes {
+    let origin = at.spawn_origin(point - at.p);
+    LinkLanes {
+        valid,
+        origin,
+        dir: point - origin,
+        light_shape: U8::from_fn(|i| light[i].shape),
+        value,
+    }
+}
+
+/// `SampleLight` with MIS for eight paths ([`PathTracer::connect_light`] under
+/// [`Strategy::Mis`], in lanes, the BRDFs `brdf` in `lanes` where they are): a direction
+/// in the cone of the light, weighted by the power heuristic. `None` for a scene without
+/// lights (the caller takes the scalar stage, which draws no number either).
+#[inline(always)]
+pub(super) fn connect_light_mis<S: Sampler>(
+    t: &PathTracer<'_>,
+    at: &SurfaceLanes,
+    brdf: &[SurfaceBrdf; 8],
+    lanes: Option<&BrdfLanes>,
+    samplers: &mut [S; 8],
+) -> Option<LinkLanes> {
+    let (light, u) = pick_lights(t, samplers)?;
+    let center = V3::from_fn(|i| light[i].center);
+    let radius = F8::from_fn(|i| light[i].radius);
+    let radiance = V3::from_fn(|i| light[i].radiance);
     let cone = sample_cone(center, radius, at.p, u);
     let wi = cone.wi;
-    let pdf_light = cone.pdf * F8::splat(1.0 / n as f32);
+    let pdf_light = cone.pdf * F8::splat(1.0 / t.scene.lights.len() as f32);
     let cos = at.ns.dot(wi);
     let zero = F8::splat(0.0);
     let valid = cone.valid & !cos.le(zero) & pdf_light.is_finite() & !pdf_light.le(zero);
     if !valid.any() {
-        return Some(LinkLanes {
-            valid,
-            origin: wi,
-            dir: wi,
-            light_shape: U8::from_fn(|_| 0),
-            value: wi,
-        });
+        return Some(no_links(wi));
     }
     let (f, pdf_brdf) = eval_pdf(brdf, lanes, at, wi);
     let f = f * cos;
     let value = f * power_heuristic(pdf_light, pdf_brdf) * radiance / pdf_light;
-    let origin = at.spawn_origin(cone.point - at.p);
-    Some(LinkLanes {
-        valid,
-        origin,
-        dir: cone.point - origin,
-        light_shape: U8::from_fn(|i| light(i).shape),
-        value,
-    })
+    Some(links(at, &light, valid, cone.point, value))
+}
+
+/// The chapter's `SampleLight` for eight paths ([`PathTracer::connect_light`] under
+/// [`Strategy::Explicit`], in lanes): a point uniform on the light's area (`PdfLight`,
+/// `GeometryFactor`), at the weight 0.5. `None` for a scene without lights.
+#[inline(always)]
+pub(super) fn connect_light_explicit<S: Sampler>(
+    t: &PathTracer<'_>,
+    at: &SurfaceLanes,
+    brdf: &[SurfaceBrdf; 8],
+    lanes: Option<&BrdfLanes>,
+    samplers: &mut [S; 8],
+) -> Option<LinkLanes> {
+    let (light, u) = pick_lights(t, samplers)?;
+    let center = V3::from_fn(|i| light[i].center);
+    let radius = F8::from_fn(|i| light[i].radius);
+    let radiance = V3::from_fn(|i| light[i].radiance);
+    let (point, normal) = sample_sphere_area(center, radius, u);
+    let pick_pdf = F8::splat(1.0 / t.scene.lights.len() as f32);
+    let pdf_light = F8::from_fn(|i| light[i].pdf_area()) * pick_pdf;
+    let prob = pdf_light / geometry_factor_lanes(at.p, at.ns, point, normal);
+    let wi = (point - at.p).normalize();
+    let zero = F8::splat(0.0);
+    let facing = normal.dot(-wi).gt(zero) & at.ns.dot(wi).gt(zero);
+    let valid = prob.is_finite() & prob.gt(zero) & facing;
+    if !valid.any() {
+        return Some(no_links(wi));
+    }
+    let (f, _) = eval_pdf(brdf, lanes, at, wi);
+    let value = f * radiance / prob * F8::splat(0.5);
+    Some(links(at, &light, valid, point, value))
 }
 
 /// Russian roulette, then `SampleBRDF` of eight surfaces whose BRDFs are `brdf`

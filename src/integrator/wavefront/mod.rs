@@ -34,7 +34,7 @@ mod paths;
 pub use clock::{Stage, StageClock, StageTimes};
 
 use super::path::{Scatter, visible_surface};
-use super::{PathTracer, RayCounts, camera_sample};
+use super::{PathTracer, RayCounts, Strategy, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
 use crate::lanes::{F8, LANES, Real, with_widest_isa};
@@ -333,9 +333,10 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// At every path's surface point, `SampleLight` and its shadow ray, then Russian
     /// roulette and `SampleBRDF`: the shadow rays to trace and the extension rays of the
     /// paths that go on. Eight paths at a time in lanes ([`lanes::connect_light_mis`],
+    /// [`lanes::connect_light_explicit`],
     /// [`lanes::scatter`]), gathered once for both; eight with a Phong or Beckmann lobe
-    /// among them (for `SampleBRDF`), eight under another strategy (for `SampleLight`),
-    /// eight with glass among them (for both), and the rest, path by path.
+    /// among them (for `SampleBRDF`), eight with glass among them (for both), and the
+    /// rest, path by path.
     #[inline(always)]
     fn shade<S: Sampler>(
         &self,
@@ -354,10 +355,17 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             // Glass connects through its surface too, and not at all when smooth: path by
             // path.
             let glass = surfaces.iter().any(|b| b.transmits());
-            let links = if glass {
-                None
-            } else {
-                lanes::connect_light_mis(self.tracer, &at, surfaces, brdf.as_ref(), samplers)
+            let t = self.tracer;
+            let links = match t.strategy {
+                _ if glass => None,
+                Strategy::Mis => {
+                    lanes::connect_light_mis(t, &at, surfaces, brdf.as_ref(), samplers)
+                }
+                Strategy::Explicit => {
+                    lanes::connect_light_explicit(t, &at, surfaces, brdf.as_ref(), samplers)
+                }
+                // No connection, no number drawn.
+                Strategy::Implicit => None,
             };
             match links {
                 Some(links) => {
