@@ -164,12 +164,14 @@ fn links(
     }
 }
 
-/// `SampleLight` with MIS for eight paths ([`PathTracer::connect_light`] under
-/// [`Strategy::Mis`], in lanes, the BRDFs `brdf` in `lanes` where they are): a direction
-/// in the cone of the light, weighted by the power heuristic. `None` for a scene without
-/// lights (the caller takes the scalar stage, which draws no number either).
+/// `SampleLight` for eight paths ([`PathTracer::connect_light`] in lanes, the BRDFs
+/// `brdf` in `lanes` where they are): with `AREA` false, MIS's direction in the cone of
+/// the light weighted by the power heuristic; with `AREA`, the chapter's explicit point
+/// uniform on the light's area (`PdfLight`, `GeometryFactor`) at the weight 0.5. `None`
+/// for a scene without lights (the caller takes the scalar stage, which draws no number
+/// either). One copy per strategy (a strategy matched inside cost MIS 4 %).
 #[inline(always)]
-pub(super) fn connect_light_mis<S: Sampler>(
+pub(super) fn connect_light<S: Sampler, const AREA: bool>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
     brdf: &[SurfaceBrdf; 8],
@@ -180,49 +182,35 @@ pub(super) fn connect_light_mis<S: Sampler>(
     let center = V3::from_fn(|i| light[i].center);
     let radius = F8::from_fn(|i| light[i].radius);
     let radiance = V3::from_fn(|i| light[i].radiance);
-    let cone = sample_cone(center, radius, at.p, u);
-    let wi = cone.wi;
-    let pdf_light = cone.pdf * F8::splat(1.0 / t.scene.lights.len() as f32);
-    let cos = at.ns.dot(wi);
-    let zero = F8::splat(0.0);
-    let valid = cone.valid & !cos.le(zero) & pdf_light.is_finite() & !pdf_light.le(zero);
-    if !valid.any() {
-        return Some(no_links(wi));
-    }
-    let (f, pdf_brdf) = eval_pdf(brdf, lanes, at, wi);
-    let f = f * cos;
-    let value = f * power_heuristic(pdf_light, pdf_brdf) * radiance / pdf_light;
-    Some(links(at, &light, valid, cone.point, value))
-}
-
-/// The chapter's `SampleLight` for eight paths ([`PathTracer::connect_light`] under
-/// [`Strategy::Explicit`], in lanes): a point uniform on the light's area (`PdfLight`,
-/// `GeometryFactor`), at the weight 0.5. `None` for a scene without lights.
-#[inline(always)]
-pub(super) fn connect_light_explicit<S: Sampler>(
-    t: &PathTracer<'_>,
-    at: &SurfaceLanes,
-    brdf: &[SurfaceBrdf; 8],
-    lanes: Option<&BrdfLanes>,
-    samplers: &mut [S; 8],
-) -> Option<LinkLanes> {
-    let (light, u) = pick_lights(t, samplers)?;
-    let center = V3::from_fn(|i| light[i].center);
-    let radius = F8::from_fn(|i| light[i].radius);
-    let radiance = V3::from_fn(|i| light[i].radiance);
-    let (point, normal) = sample_sphere_area(center, radius, u);
     let pick_pdf = F8::splat(1.0 / t.scene.lights.len() as f32);
-    let pdf_light = F8::from_fn(|i| light[i].pdf_area()) * pick_pdf;
-    let prob = pdf_light / geometry_factor_lanes(at.p, at.ns, point, normal);
-    let wi = (point - at.p).normalize();
     let zero = F8::splat(0.0);
-    let facing = normal.dot(-wi).gt(zero) & at.ns.dot(wi).gt(zero);
-    let valid = prob.is_finite() & prob.gt(zero) & facing;
-    if !valid.any() {
-        return Some(no_links(wi));
-    }
-    let (f, _) = eval_pdf(brdf, lanes, at, wi);
-    let value = f * radiance / prob * F8::splat(0.5);
+    let (valid, point, value) = if AREA {
+        // SampleLight, PdfLight, GeometryFactor.
+        let (point, normal) = sample_sphere_area(center, radius, u);
+        let pdf_light = F8::from_fn(|i| light[i].pdf_area()) * pick_pdf;
+        let prob = pdf_light / geometry_factor_lanes(at.p, at.ns, point, normal);
+        let wi = (point - at.p).normalize();
+        let facing = normal.dot(-wi).gt(zero) & at.ns.dot(wi).gt(zero);
+        let valid = prob.is_finite() & prob.gt(zero) & facing;
+        if !valid.any() {
+            return Some(no_links(wi));
+        }
+        let (f, _) = eval_pdf(brdf, lanes, at, wi);
+        (valid, point, f * radiance / prob * F8::splat(0.5))
+    } else {
+        let cone = sample_cone(center, radius, at.p, u);
+        let wi = cone.wi;
+        let pdf_light = cone.pdf * pick_pdf;
+        let cos = at.ns.dot(wi);
+        let valid = cone.valid & !cos.le(zero) & pdf_light.is_finite() & !pdf_light.le(zero);
+        if !valid.any() {
+            return Some(no_links(wi));
+        }
+        let (f, pdf_brdf) = eval_pdf(brdf, lanes, at, wi);
+        let f = f * cos;
+        let value = f * power_heuristic(pdf_light, pdf_brdf) * radiance / pdf_light;
+        (valid, cone.point, value)
+    };
     Some(links(at, &light, valid, point, value))
 }
 

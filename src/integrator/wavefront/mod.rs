@@ -332,8 +332,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
 
     /// At every path's surface point, `SampleLight` and its shadow ray, then Russian
     /// roulette and `SampleBRDF`: the shadow rays to trace and the extension rays of the
-    /// paths that go on. Eight paths at a time in lanes ([`lanes::connect_light_mis`],
-    /// [`lanes::connect_light_explicit`],
+    /// paths that go on. Eight paths at a time in lanes ([`lanes::connect_light`],
     /// [`lanes::scatter`]), gathered once for both; eight with a Phong or Beckmann lobe
     /// among them (for `SampleBRDF`), eight with glass among them (for both), and the
     /// rest, path by path.
@@ -359,10 +358,10 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             let links = match t.strategy {
                 _ if glass => None,
                 Strategy::Mis => {
-                    lanes::connect_light_mis(t, &at, surfaces, brdf.as_ref(), samplers)
+                    lanes::connect_light::<S, false>(t, &at, surfaces, brdf.as_ref(), samplers)
                 }
                 Strategy::Explicit => {
-                    lanes::connect_light_explicit(t, &at, surfaces, brdf.as_ref(), samplers)
+                    lanes::connect_light::<S, true>(t, &at, surfaces, brdf.as_ref(), samplers)
                 }
                 // No connection, no number drawn.
                 Strategy::Implicit => None,
