@@ -195,7 +195,11 @@ pub(super) fn connect_light<S: Sampler, const AREA: bool>(
         if !valid.any() {
             return Some(no_links(wi));
         }
-        let (f, _) = eval_pdf(brdf, lanes, at, wi);
+        let f = match lanes {
+            Some(b) => b.eval_pdf(at.ns, at.wo, wi).0,
+            // Phong and Beckmann lane by lane: `EvalScattering` alone, as the scalar loop.
+            None => V3::from_fn(|i| brdf[i].eval(at.ns.lane(i), at.wo.lane(i), wi.lane(i))),
+        };
         (valid, point, f * radiance / prob * F8::splat(0.5))
     } else {
         let cone = sample_cone(center, radius, at.p, u);
