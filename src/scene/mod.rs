@@ -165,6 +165,7 @@ impl Scene {
     }
 
     /// Turns a backend's hit into shading data: position, normals, material.
+    #[inline(always)]
     pub fn surface(&self, ray: &Ray, hit: &Hit) -> SurfacePoint {
         let shape = &self.shapes[hit.geom as usize];
         let (p, ng, ns) = match shape {

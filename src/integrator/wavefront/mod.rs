@@ -485,6 +485,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// (those paths end), and the next surface points of the others, compacted as they
     /// are written (slot `k`, order kept). A path at its last scattering event
     /// (`--max-depth`) ends without its surface point.
+    #[inline(always)]
     fn next_surfaces<S: Sampler>(&self, paths: &mut Paths<S>, radiance: &mut [Vec3]) {
         let t = self.tracer;
         let mut k = 0;
