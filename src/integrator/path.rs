@@ -299,6 +299,7 @@ impl<'a> PathTracer<'a> {
     /// `pdf_brdf`) finds on emitting shape `geom`: 1 for implicit, the chapter's 0.5 for
     /// explicit where next-event estimation could have found it too, the power heuristic
     /// against `PdfLight` for MIS.
+    #[inline]
     pub(super) fn light_hit_weight(&self, geom: u32, from: Vec3, pdf_brdf: f32) -> f32 {
         match self.strategy {
             Strategy::Implicit => 1.0,

@@ -4,6 +4,7 @@
 use super::compat::Valid8;
 use super::{BUILD_QUALITY, EmbreeAccel, light_shapes};
 use crate::accel::{Accel, AccelError, COHERENT_BATCH, Hit};
+use crate::lanes::with_widest_isa;
 use crate::math::Ray;
 use embree_sys as sys;
 
@@ -111,7 +112,10 @@ impl Accel for EmbreeAccel {
             rays.len() <= COHERENT_BATCH && hits.len() == rays.len(),
             "batch size"
         );
-        self.intersect_packet(rays, hits, true);
+        with_widest_isa(
+            #[inline(always)]
+            || self.intersect_packet(rays, hits, true),
+        );
     }
 
     // Incoherent 8-wide packets: against one rtcIntersect1 per ray, the bundled scene's
@@ -119,9 +123,14 @@ impl Accel for EmbreeAccel {
     // and with the shadow packets below 12 % less CPU time at 400x300.
     fn intersect_batch(&self, rays: &[Ray], hits: &mut [Option<Hit>]) {
         assert_eq!(rays.len(), hits.len(), "one hit per ray");
-        for (rays, hits) in rays.chunks(8).zip(hits.chunks_mut(8)) {
-            self.intersect_packet(rays, hits, false);
-        }
+        with_widest_isa(
+            #[inline(always)]
+            || {
+                for (rays, hits) in rays.chunks(8).zip(hits.chunks_mut(8)) {
+                    self.intersect_packet(rays, hits, false);
+                }
+            },
+        );
     }
 
     // Incoherent 8-wide packets: 15.5 M fewer instructions than one rtcOccluded1 per ray
@@ -137,13 +146,18 @@ impl Accel for EmbreeAccel {
             }
             return;
         }
-        for ((rays, except), out) in rays
-            .chunks(8)
-            .zip(except.chunks(8))
-            .zip(occluded.chunks_mut(8))
-        {
-            self.occluded_packet(rays, except, out);
-        }
+        with_widest_isa(
+            #[inline(always)]
+            || {
+                for ((rays, except), out) in rays
+                    .chunks(8)
+                    .zip(except.chunks(8))
+                    .zip(occluded.chunks_mut(8))
+                {
+                    self.occluded_packet(rays, except, out);
+                }
+            },
+        );
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
@@ -159,6 +173,7 @@ impl Accel for EmbreeAccel {
 impl EmbreeAccel {
     /// The closest hits of up to 8 rays as one `rtcIntersect8` packet (coherent or not),
     /// or one at a time where the library has no native 8-wide kernels.
+    #[inline(always)]
     fn intersect_packet(&self, rays: &[Ray], hits: &mut [Option<Hit>], coherent: bool) {
         if !self.packets {
             for (ray, hit) in rays.iter().zip(hits.iter_mut()) {
@@ -199,6 +214,7 @@ impl EmbreeAccel {
     }
 
     /// [`Accel::occluded_except`] of up to 8 shadow rays as one `rtcOccluded8` packet.
+    #[inline(always)]
     fn occluded_packet(&self, rays: &[Ray], except: &[u32], occluded: &mut [bool]) {
         let (f, valid) = packet_lanes(rays);
         let mut r = sys::RTCRay8::default();

@@ -434,6 +434,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     }
 
     /// The shadow queries, and the light of the connections that are clear.
+    #[inline(always)]
     fn trace_shadows(&self, shadows: &mut Shadows, radiance: &mut [Vec3], counts: &mut RayCounts) {
         let n = shadows.ray.len();
         shadows.occluded.resize(n, false);

@@ -69,6 +69,7 @@ impl<S> Paths<S> {
     /// read: the pixel, sampler, path weight, bounce, extension ray, its BRDF density and
     /// the point it leaves (the surface point, its BRDF, `wo` and the hit are written
     /// again before they are read).
+    #[inline(always)]
     pub fn compact_rays(&mut self) {
         let n = self.len();
         let mut k = 0;
@@ -113,6 +114,7 @@ impl<S> Paths<S> {
     /// pushed): no hit yet, a unit path weight, and placeholders that the first surface
     /// stage writes before they are read. (Filled whole rather than pushed entry by
     /// entry: 2.2 M fewer instructions on the bundled scene at 80×60, 4 passes.)
+    #[inline(always)]
     pub fn fill_camera_paths(&mut self) {
         let n = self.pixel.len();
         self.hit.resize(n, None);
