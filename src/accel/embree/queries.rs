@@ -54,6 +54,8 @@ fn hit_in(ray: &Ray, t: f32, geom: u32, prim: u32, u: f32, v: f32) -> Option<Hit
 /// [`Ray::is_valid`] and [`in_embree_range`] decide; `0` otherwise and past the batch).
 /// The fields are moved as a transposition and the checks run lane-wise, which the
 /// compiler turns into vector instructions, rather than ray by ray.
+/// The batch methods call it inside [`with_widest_isa`] (AVX2 where the CPU has it, no
+/// FMA: the same bits), since a trait object's caller cannot lend them its own copy.
 #[inline(always)]
 fn packet_lanes(rays: &[Ray]) -> ([[f32; 8]; 8], Valid8) {
     let mut f = [[0.0f32; 8]; 8];
