@@ -29,6 +29,12 @@ impl M8 {
         self.0[i] != 0
     }
 
+    /// The lanes set.
+    #[inline(always)]
+    pub fn count(self) -> u32 {
+        self.0.iter().map(|&m| m & 1).sum()
+    }
+
     /// The mask of `f(i)` for each lane `i`.
     #[inline(always)]
     pub fn from_fn(f: impl FnMut(usize) -> bool) -> Self {

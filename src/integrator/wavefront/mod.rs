@@ -55,9 +55,66 @@ struct Shadows {
     value: Vec<Vec3>,
     pixel: Vec<u32>,
     occluded: Vec<bool>,
+    /// The connections written, while a shading stage runs ([`Shadows::reserve`]).
+    len: usize,
 }
 
 impl Shadows {
+    /// Makes room for the connections of `paths` paths (one at most each) and a run of
+    /// [`LANES`] past them, which [`Shadows::push_lanes`] writes whole;
+    /// [`Shadows::finish`] cuts the arrays to the connections written.
+    fn reserve(&mut self, paths: usize) {
+        let n = paths + LANES;
+        self.ray.resize(n, Ray::new(Vec3::ZERO, Vec3::ZERO));
+        self.except.resize(n, 0);
+        self.value.resize(n, Vec3::ZERO);
+        self.pixel.resize(n, 0);
+        self.len = 0;
+    }
+
+    /// Appends the valid lanes of `links`, made by paths of weights `w` adding to pixels
+    /// `pixel`: every lane is written at the end, each valid one moving the end past it,
+    /// so no branch depends on which lanes are valid.
+    #[inline(always)]
+    fn push_lanes(&mut self, links: &lanes::LinkLanes, w: &[Vec3], pixel: &[u32]) {
+        let end = self.len;
+        let (ray, except) = (
+            &mut self.ray[end..end + LANES],
+            &mut self.except[end..end + LANES],
+        );
+        let (value, px) = (
+            &mut self.value[end..end + LANES],
+            &mut self.pixel[end..end + LANES],
+        );
+        let mut j = 0;
+        for k in 0..LANES {
+            ray[j] = links.shadow(k);
+            except[j] = links.light_shape.0[k];
+            value[j] = w[k] * links.value.lane(k);
+            px[j] = pixel[k];
+            j += (links.valid.0[k] & 1) as usize;
+        }
+        self.len += j;
+    }
+
+    /// Appends one connection.
+    fn push(&mut self, ray: Ray, except: u32, value: Vec3, pixel: u32) {
+        let end = self.len;
+        self.ray[end] = ray;
+        self.except[end] = except;
+        self.value[end] = value;
+        self.pixel[end] = pixel;
+        self.len += 1;
+    }
+
+    /// Cuts the arrays to the connections written.
+    fn finish(&mut self) {
+        self.ray.truncate(self.len);
+        self.except.truncate(self.len);
+        self.value.truncate(self.len);
+        self.pixel.truncate(self.len);
+    }
+
     fn clear(&mut self) {
         self.ray.clear();
         self.except.clear();
@@ -343,7 +400,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         shadows: &mut Shadows,
         counts: &mut RayCounts,
     ) {
-        shadows.clear();
+        shadows.reserve(paths.len());
         let mut done = 0;
         while done + LANES <= paths.len() {
             let r = done..done + LANES;
@@ -368,15 +425,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             };
             match links {
                 Some(links) => {
-                    for k in 0..LANES {
-                        if links.valid.get(k) {
-                            let i = done + k;
-                            shadows.ray.push(links.shadow(k));
-                            shadows.except.push(links.light_shape.0[k]);
-                            shadows.value.push(paths.w[i] * links.value.lane(k));
-                            shadows.pixel.push(paths.pixel[i]);
-                        }
-                    }
+                    shadows.push_lanes(&links, &paths.w[r.clone()], &paths.pixel[r.clone()])
                 }
                 None => {
                     for i in r.clone() {
@@ -394,19 +443,17 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             let (bounce, w) = (&paths.bounce[r.clone()], &paths.w[r.clone()]);
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
             let sc = lanes::scatter(self.tracer, &at, &brdf, bounce, w, samplers);
+            // Every lane is written, the paths that end too (they are compacted away
+            // unread): no branch on the roulette's random outcome.
+            counts.below_surface += u64::from((!sc.absorbed & sc.below).count());
+            let goes_on = !(sc.absorbed | sc.below);
             for k in 0..LANES {
                 let i = done + k;
-                if sc.absorbed.get(k) {
-                    paths.alive[i] = false;
-                } else if sc.below.get(k) {
-                    counts.below_surface += 1;
-                    paths.alive[i] = false;
-                } else {
-                    paths.w[i] *= sc.weight.lane(k);
-                    paths.from[i] = paths.point[i].p;
-                    paths.ray[i] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
-                    paths.pdf_brdf[i] = sc.pdf_brdf.0[k];
-                }
+                paths.alive[i] = goes_on.get(k);
+                paths.w[i] *= sc.weight.lane(k);
+                paths.from[i] = paths.point[i].p;
+                paths.ray[i] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
+                paths.pdf_brdf[i] = sc.pdf_brdf.0[k];
             }
             done += LANES;
         }
@@ -414,6 +461,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             self.connect_one(paths, i, shadows);
             self.scatter_one(paths, i, counts);
         }
+        shadows.finish();
     }
 
     /// `SampleLight` for path `i` alone.
@@ -426,10 +474,12 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             &mut paths.sampler[i],
         );
         if let Some(link) = link {
-            shadows.ray.push(link.shadow);
-            shadows.except.push(link.light_shape);
-            shadows.value.push(paths.w[i] * link.value);
-            shadows.pixel.push(paths.pixel[i]);
+            shadows.push(
+                link.shadow,
+                link.light_shape,
+                paths.w[i] * link.value,
+                paths.pixel[i],
+            );
         }
     }
 
