@@ -79,8 +79,8 @@ pub struct RenderArgs {
     /// independent.
     #[arg(long, value_parser = parse_from_str::<SamplerKind>)]
     pub sampler: Option<SamplerKind>,
-    /// Russian roulette: throughput (pbrt's rule) or chapter (0.8 at every bounce).
-    /// Default: throughput for mis, chapter for implicit and explicit.
+    /// Russian roulette: throughput (on the path weight, at most 0.95) or chapter (0.8 at
+    /// every bounce). Default: throughput for mis, chapter for implicit and explicit.
     #[arg(long = "rr", value_name = "ROULETTE", value_parser = parse_from_str::<Roulette>)]
     pub roulette: Option<Roulette>,
     /// Throughput roulette: bounces that always continue before it starts (the first

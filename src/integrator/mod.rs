@@ -65,8 +65,10 @@ pub enum Roulette {
     /// The chapter's: every extension survives with probability 0.8.
     Chapter,
     /// From bounce `rr_depth` ([`THROUGHPUT_RR_START`] by default) on, survive with probability
-    /// `min(0.95, largest component of the path weight)` (pbrt's and Mitsuba's rule):
-    /// bright paths go on, dark ones end early.
+    /// `min(0.95, largest component of the path weight)`: bright paths go on, dark ones
+    /// end early. The weight is the one the path reached the surface with; pbrt and
+    /// Mitsuba decide on the weight past the BRDF sample, which ends paths sooner and
+    /// measured less efficient (`docs/wavefront.md`, "Rays per sample").
     Throughput,
 }
 
