@@ -15,7 +15,7 @@
 
 use super::super::PathTracer;
 use super::super::path::{SHADOW_RAY_SHRINK, power_heuristic};
-use crate::lanes::{F8, M8, Mask, Real, U8, V3};
+use crate::lanes::{Bits, F8, M8, Mask, Real, U8, V3};
 use crate::light::{Light, geometry_factor_lanes, sample_cone, sample_sphere_area};
 use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
@@ -105,14 +105,49 @@ fn eval_pdf(
     }
 }
 
-/// The light each of eight paths connects to (`pick_light` in lanes: uniformly, no
-/// number with one light) and the two numbers for the point on it; `None` without
-/// lights (no number drawn, as in the scalar loop).
+/// The lights of eight paths, in lanes.
+struct LightLanes {
+    center: V3<F8>,
+    radius: F8,
+    radiance: V3<F8>,
+    shape: U8,
+    /// `PdfLight` per unit area ([`Light::pdf_area`]).
+    pdf_area: F8,
+}
+
+impl LightLanes {
+    /// The lanes of `light[0..8]`, or `light[0]`'s in every lane where all are that one
+    /// (a scene with one light): the same values, without the gathers.
+    #[inline(always)]
+    fn of(light: &[&SphereLight; 8], one: bool) -> Self {
+        if one {
+            let l = light[0];
+            return LightLanes {
+                center: V3::splat(l.center),
+                radius: F8::splat(l.radius),
+                radiance: V3::splat(l.radiance),
+                shape: U8::splat(l.shape),
+                pdf_area: F8::splat(l.pdf_area()),
+            };
+        }
+        LightLanes {
+            center: V3::from_fn(|i| light[i].center),
+            radius: F8::from_fn(|i| light[i].radius),
+            radiance: V3::from_fn(|i| light[i].radiance),
+            shape: U8::from_fn(|i| light[i].shape),
+            pdf_area: F8::from_fn(|i| light[i].pdf_area()),
+        }
+    }
+}
+
+/// The lights eight paths connect to (`pick_light` in lanes: uniformly, no number with
+/// one light) and the two numbers for the point on each; `None` without lights (no
+/// number drawn, as in the scalar loop).
 #[inline(always)]
-fn pick_lights<'s, S: Sampler>(
-    t: &'s PathTracer<'_>,
+fn pick_lights<S: Sampler>(
+    t: &PathTracer<'_>,
     samplers: &mut [S; 8],
-) -> Option<([&'s SphereLight; 8], (F8, F8))> {
+) -> Option<(LightLanes, (F8, F8))> {
     let lights = &t.scene.lights;
     if lights.is_empty() {
         return None;
@@ -129,7 +164,8 @@ fn pick_lights<'s, S: Sampler>(
     } else {
         [0; 8]
     };
-    Some((std::array::from_fn(|i| &lights[index[i]]), u))
+    let light: [&SphereLight; 8] = std::array::from_fn(|i| &lights[index[i]]);
+    Some((LightLanes::of(&light, n == 1), u))
 }
 
 /// No light connection in any lane.
@@ -149,7 +185,7 @@ fn no_links(v: V3<F8>) -> LinkLanes {
 #[inline(always)]
 fn links(
     at: &SurfaceLanes,
-    light: &[&SphereLight; 8],
+    light: &LightLanes,
     valid: M8,
     point: V3<F8>,
     value: V3<F8>,
@@ -159,7 +195,7 @@ fn links(
         valid,
         origin,
         dir: point - origin,
-        light_shape: U8::from_fn(|i| light[i].shape),
+        light_shape: light.shape,
         value,
     }
 }
@@ -179,15 +215,13 @@ pub(super) fn connect_light<S: Sampler, const AREA: bool>(
     samplers: &mut [S; 8],
 ) -> Option<LinkLanes> {
     let (light, u) = pick_lights(t, samplers)?;
-    let center = V3::from_fn(|i| light[i].center);
-    let radius = F8::from_fn(|i| light[i].radius);
-    let radiance = V3::from_fn(|i| light[i].radiance);
+    let (center, radius, radiance) = (light.center, light.radius, light.radiance);
     let pick_pdf = F8::splat(1.0 / t.scene.lights.len() as f32);
     let zero = F8::splat(0.0);
     let (valid, point, value) = if AREA {
         // SampleLight, PdfLight, GeometryFactor.
         let (point, normal) = sample_sphere_area(center, radius, u);
-        let pdf_light = F8::from_fn(|i| light[i].pdf_area()) * pick_pdf;
+        let pdf_light = light.pdf_area * pick_pdf;
         let prob = pdf_light / geometry_factor_lanes(at.p, at.ns, point, normal);
         let wi = (point - at.p).normalize();
         let facing = normal.dot(-wi).gt(zero) & at.ns.dot(wi).gt(zero);
