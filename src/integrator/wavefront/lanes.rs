@@ -116,20 +116,22 @@ struct LightLanes {
 }
 
 impl LightLanes {
-    /// The lanes of `light[0..8]`, or `light[0]`'s in every lane where all are that one
-    /// (a scene with one light): the same values, without the gathers.
+    /// `light` in every lane (a scene with one light): no gathers.
     #[inline(always)]
-    fn of(light: &[&SphereLight; 8], one: bool) -> Self {
-        if one {
-            let l = light[0];
-            return LightLanes {
-                center: V3::splat(l.center),
-                radius: F8::splat(l.radius),
-                radiance: V3::splat(l.radiance),
-                shape: U8::splat(l.shape),
-                pdf_area: F8::splat(l.pdf_area()),
-            };
+    fn splat(l: &SphereLight) -> Self {
+        LightLanes {
+            center: V3::splat(l.center),
+            radius: F8::splat(l.radius),
+            radiance: V3::splat(l.radiance),
+            shape: U8::splat(l.shape),
+            pdf_area: F8::splat(l.pdf_area()),
         }
+    }
+
+    /// Light `index[i]` of `lights` in lane `i`.
+    #[inline(always)]
+    fn gather(lights: &[SphereLight], index: [usize; 8]) -> Self {
+        let light: [&SphereLight; 8] = std::array::from_fn(|i| &lights[index[i]]);
         LightLanes {
             center: V3::from_fn(|i| light[i].center),
             radius: F8::from_fn(|i| light[i].radius),
@@ -149,23 +151,16 @@ fn pick_lights<S: Sampler>(
     samplers: &mut [S; 8],
 ) -> Option<(LightLanes, (F8, F8))> {
     let lights = &t.scene.lights;
-    if lights.is_empty() {
-        return None;
+    match lights.len() {
+        0 => None,
+        1 => Some((LightLanes::splat(&lights[0]), S::next_2d_x8(samplers))),
+        n => {
+            let pick = S::next_1d_x8(samplers);
+            let u = S::next_2d_x8(samplers);
+            let index = std::array::from_fn(|i| ((pick.0[i] * n as f32) as usize).min(n - 1));
+            Some((LightLanes::gather(lights, index), u))
+        }
     }
-    let n = lights.len();
-    let pick = if n > 1 {
-        S::next_1d_x8(samplers)
-    } else {
-        F8::splat(0.0)
-    };
-    let u = S::next_2d_x8(samplers);
-    let index: [usize; 8] = if n > 1 {
-        std::array::from_fn(|i| ((pick.0[i] * n as f32) as usize).min(n - 1))
-    } else {
-        [0; 8]
-    };
-    let light: [&SphereLight; 8] = std::array::from_fn(|i| &lights[index[i]]);
-    Some((LightLanes::of(&light, n == 1), u))
 }
 
 /// No light connection in any lane.

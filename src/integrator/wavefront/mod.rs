@@ -55,20 +55,25 @@ struct Shadows {
     value: Vec<Vec3>,
     pixel: Vec<u32>,
     occluded: Vec<bool>,
-    /// The connections written, while a shading stage runs ([`Shadows::reserve`]).
+    /// The connections written by the last shading stage: entries `0..len` of `ray`,
+    /// `except`, `value` and `pixel` (the arrays only grow; what lies past `len` is stale
+    /// and never read).
     len: usize,
 }
 
 impl Shadows {
-    /// Makes room for the connections of `paths` paths (one at most each) and a run of
-    /// [`LANES`] past them, which [`Shadows::push_lanes`] writes whole;
-    /// [`Shadows::finish`] cuts the arrays to the connections written.
+    /// Empties the list and makes room for the connections of `paths` paths (one at
+    /// most each) and a run of [`LANES`] past them, which [`Shadows::push_lanes`] writes
+    /// whole. The arrays grow to that and are never cut, so a stage writes no
+    /// placeholders once they have grown.
     fn reserve(&mut self, paths: usize) {
         let n = paths + LANES;
-        self.ray.resize(n, Ray::new(Vec3::ZERO, Vec3::ZERO));
-        self.except.resize(n, 0);
-        self.value.resize(n, Vec3::ZERO);
-        self.pixel.resize(n, 0);
+        if self.ray.len() < n {
+            self.ray.resize(n, Ray::new(Vec3::ZERO, Vec3::ZERO));
+            self.except.resize(n, 0);
+            self.value.resize(n, Vec3::ZERO);
+            self.pixel.resize(n, 0);
+        }
         self.len = 0;
     }
 
@@ -107,19 +112,9 @@ impl Shadows {
         self.len += 1;
     }
 
-    /// Cuts the arrays to the connections written.
-    fn finish(&mut self) {
-        self.ray.truncate(self.len);
-        self.except.truncate(self.len);
-        self.value.truncate(self.len);
-        self.pixel.truncate(self.len);
-    }
-
+    /// No connections.
     fn clear(&mut self) {
-        self.ray.clear();
-        self.except.clear();
-        self.value.clear();
-        self.pixel.clear();
+        self.len = 0;
     }
 }
 
@@ -374,7 +369,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             self.shade(paths, shadows, &mut counts);
             clock.lap(Stage::Shade, live);
             self.trace_shadows(shadows, radiance, &mut counts);
-            clock.lap(Stage::Shadows, shadows.ray.len());
+            clock.lap(Stage::Shadows, shadows.len);
             paths.compact_rays();
             clock.lap(Stage::Compact, live);
             let rays = paths.len();
@@ -461,7 +456,6 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             self.connect_one(paths, i, shadows);
             self.scatter_one(paths, i, counts);
         }
-        shadows.finish();
     }
 
     /// `SampleLight` for path `i` alone.
@@ -486,11 +480,13 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// The shadow queries, and the light of the connections that are clear.
     #[inline(always)]
     fn trace_shadows(&self, shadows: &mut Shadows, radiance: &mut [Vec3], counts: &mut RayCounts) {
-        let n = shadows.ray.len();
+        let n = shadows.len;
         shadows.occluded.resize(n, false);
-        self.tracer
-            .accel
-            .occluded_batch(&shadows.ray, &shadows.except, &mut shadows.occluded);
+        self.tracer.accel.occluded_batch(
+            &shadows.ray[..n],
+            &shadows.except[..n],
+            &mut shadows.occluded,
+        );
         counts.shadow += n as u64;
         for i in 0..n {
             if !shadows.occluded[i] {
