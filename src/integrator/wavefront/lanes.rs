@@ -22,7 +22,7 @@ use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{SphereLight, SurfacePoint};
 
-/// Eight surface points and their `wo`, in lanes.
+/// Eight surface points and their `wo`, in lanes ([`super::paths::Paths::surface_lanes`]).
 pub(super) struct SurfaceLanes {
     pub p: V3<F8>,
     pub ns: V3<F8>,
@@ -32,18 +32,6 @@ pub(super) struct SurfaceLanes {
 }
 
 impl SurfaceLanes {
-    /// The lanes of `points[0..8]` and `wo[0..8]`.
-    #[inline(always)]
-    pub fn gather(points: &[SurfacePoint], wo: &[Vec3]) -> Self {
-        SurfaceLanes {
-            p: V3::from_fn(|i| points[i].p),
-            ns: V3::from_fn(|i| points[i].ns),
-            ng: V3::from_fn(|i| points[i].ng),
-            origin: V3::from_fn(|i| points[i].origin),
-            wo: V3::from_fn(|i| wo[i]),
-        }
-    }
-
     /// Where a ray leaving in `dir` starts ([`SurfacePoint::spawn_origin`]).
     #[inline(always)]
     fn spawn_origin(&self, dir: V3<F8>) -> V3<F8> {
@@ -255,10 +243,10 @@ pub(super) fn scatter<S: Sampler>(
     at: &SurfaceLanes,
     brdf: &BrdfLanes,
     bounce: &[u32],
-    w: &[Vec3],
+    w: V3<F8>,
     samplers: &mut [S; 8],
 ) -> ScatterLanes {
-    let survive = F8::from_fn(|i| t.roulette.survival(bounce[i], t.rr_depth, w[i]));
+    let survive = F8::from_fn(|i| t.roulette.survival(bounce[i], t.rr_depth, w.lane(i)));
     let roulette = S::next_1d_x8(samplers).ge(survive);
     let n = at.ns;
     let in_dir = brdf.sample(n, at.wo, samplers); // SampleBRDF

@@ -37,11 +37,10 @@ use super::path::{Scatter, visible_surface};
 use super::{PathTracer, RayCounts, Strategy, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
-use crate::lanes::{F8, LANES, Real, with_widest_isa};
+use crate::lanes::{F8, LANES, Real, V3, with_widest_isa};
 use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
-use lanes::SurfaceLanes;
 use paths::Paths;
 use std::any::Any;
 use std::cell::RefCell;
@@ -81,7 +80,7 @@ impl Shadows {
     /// `pixel`: every lane is written at the end, each valid one moving the end past it,
     /// so no branch depends on which lanes are valid.
     #[inline(always)]
-    fn push_lanes(&mut self, links: &lanes::LinkLanes, w: &[Vec3], pixel: &[u32]) {
+    fn push_lanes(&mut self, links: &lanes::LinkLanes, w: V3<F8>, pixel: &[u32]) {
         let end = self.len;
         let (ray, except) = (
             &mut self.ray[end..end + LANES],
@@ -91,12 +90,13 @@ impl Shadows {
             &mut self.value[end..end + LANES],
             &mut self.pixel[end..end + LANES],
         );
+        let v = w * links.value;
         let mut j = 0;
-        for k in 0..LANES {
+        for (k, &pixel) in pixel.iter().enumerate().take(LANES) {
             ray[j] = links.shadow(k);
             except[j] = links.light_shape.0[k];
-            value[j] = w[k] * links.value.lane(k);
-            px[j] = pixel[k];
+            value[j] = v.lane(k);
+            px[j] = pixel;
             j += (links.valid.0[k] & 1) as usize;
         }
         self.len += j;
@@ -349,16 +349,17 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             if t.max_depth == 0 {
                 continue;
             }
-            let w = paths.w[i];
+            let w = paths.w.get(i);
             paths.keep_surface_path(i, k);
             paths.brdf[k] = t.brdf_at(&p);
-            paths.w[k] = match t.medium(&p, hit.t * ray.dir.length()) {
+            let w = match t.medium(&p, hit.t * ray.dir.length()) {
                 Some(a) => w * a,
                 None => w,
             };
+            paths.w.set(k, w);
             paths.bounce[k] = 0;
-            paths.point[k] = p;
-            paths.wo[k] = -ray.dir.normalize();
+            paths.set_point(k, &p);
+            paths.wo.set(k, -ray.dir.normalize());
             k += 1;
         }
         paths.truncate(k);
@@ -399,7 +400,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
         let mut done = 0;
         while done + LANES <= paths.len() {
             let r = done..done + LANES;
-            let at = SurfaceLanes::gather(&paths.point[r.clone()], &paths.wo[r.clone()]);
+            let at = paths.surface_lanes(done);
+            let w = paths.w.lanes(done);
             let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
             let brdf = BrdfLanes::gather(surfaces);
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
@@ -419,9 +421,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 Strategy::Implicit => None,
             };
             match links {
-                Some(links) => {
-                    shadows.push_lanes(&links, &paths.w[r.clone()], &paths.pixel[r.clone()])
-                }
+                Some(links) => shadows.push_lanes(&links, w, &paths.pixel[r.clone()]),
                 None => {
                     for i in r.clone() {
                         self.connect_one(paths, i, shadows);
@@ -435,20 +435,19 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 done += LANES;
                 continue;
             };
-            let (bounce, w) = (&paths.bounce[r.clone()], &paths.w[r.clone()]);
-            let samplers: &mut [S; LANES] = (&mut paths.sampler[r]).try_into().unwrap();
+            let bounce = &paths.bounce[r.clone()];
+            let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
             let sc = lanes::scatter(self.tracer, &at, &brdf, bounce, w, samplers);
             // Every lane is written, the paths that end too (they are compacted away
             // unread): no branch on the roulette's random outcome.
             counts.below_surface += u64::from((!sc.absorbed & sc.below).count());
             let goes_on = !(sc.absorbed | sc.below);
-            for k in 0..LANES {
-                let i = done + k;
+            paths.w.set_lanes(done, w * sc.weight);
+            paths.from.set_lanes(done, at.p);
+            paths.pdf_brdf[r.clone()].copy_from_slice(&sc.pdf_brdf.0);
+            for (k, i) in r.enumerate() {
                 paths.alive[i] = goes_on.get(k);
-                paths.w[i] *= sc.weight.lane(k);
-                paths.from[i] = paths.point[i].p;
                 paths.ray[i] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
-                paths.pdf_brdf[i] = sc.pdf_brdf.0[k];
             }
             done += LANES;
         }
@@ -462,8 +461,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     #[inline(always)]
     fn connect_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, shadows: &mut Shadows) {
         let link = self.tracer.connect_light(
-            &paths.point[i],
-            paths.wo[i],
+            &paths.point(i),
+            paths.wo.get(i),
             &paths.brdf[i],
             &mut paths.sampler[i],
         );
@@ -471,7 +470,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             shadows.push(
                 link.shadow,
                 link.light_shape,
-                paths.w[i] * link.value,
+                paths.w.get(i) * link.value,
                 paths.pixel[i],
             );
         }
@@ -499,13 +498,14 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     #[inline(always)]
     fn scatter_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, counts: &mut RayCounts) {
         {
-            let p = &paths.point[i];
+            let p = paths.point(i);
+            let w = paths.w.get(i);
             let scatter = self.tracer.scatter(
-                p,
-                paths.wo[i],
+                &p,
+                paths.wo.get(i),
                 &paths.brdf[i],
                 paths.bounce[i],
-                paths.w[i],
+                w,
                 &mut paths.sampler[i],
             );
             match scatter {
@@ -519,8 +519,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                     weight,
                     pdf_brdf,
                 } => {
-                    paths.w[i] *= weight;
-                    paths.from[i] = p.p;
+                    paths.w.set(i, w * weight);
+                    paths.from.set(i, p.p);
                     paths.ray[i] = ray;
                     paths.pdf_brdf[i] = pdf_brdf;
                 }
@@ -542,8 +542,8 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             };
             let mat = t.scene.material_of(hit.geom);
             if let Some(le) = mat.emission {
-                let weight = t.light_hit_weight(hit.geom, paths.from[i], paths.pdf_brdf[i]);
-                radiance[paths.pixel[i] as usize] += paths.w[i] * weight * le;
+                let weight = t.light_hit_weight(hit.geom, paths.from.get(i), paths.pdf_brdf[i]);
+                radiance[paths.pixel[i] as usize] += paths.w.get(i) * weight * le;
                 continue;
             }
             // The scattering at this vertex would be event `bounce + 1`.
@@ -551,16 +551,17 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             if bounce >= t.max_depth {
                 continue;
             }
-            let (ray, w) = (paths.ray[i], paths.w[i]);
+            let (ray, w) = (paths.ray[i], paths.w.get(i));
             let p = t.scene.surface(&ray, &hit);
             paths.keep_surface_path(i, k);
             paths.brdf[k] = t.brdf_at(&p);
-            paths.w[k] = match t.medium(&p, hit.t * ray.dir.length()) {
+            let w = match t.medium(&p, hit.t * ray.dir.length()) {
                 Some(a) => w * a,
                 None => w,
             };
-            paths.point[k] = p;
-            paths.wo[k] = -ray.dir;
+            paths.w.set(k, w);
+            paths.set_point(k, &p);
+            paths.wo.set(k, -ray.dir);
             paths.bounce[k] = bounce;
             k += 1;
         }

@@ -1,15 +1,86 @@
 //! The live paths of a batch as structure of arrays, compacted between stages.
 
+use super::lanes::SurfaceLanes;
+use crate::lanes::{F8, LANES, V3};
 use crate::material::SurfaceBrdf;
 use crate::math::{Ray, Vec3};
 use crate::scene::{Hit, SurfacePoint};
+
+/// A 3-vector per path, stored eight paths to a block as Embree's packets are: block `b`
+/// holds the x, y and z coordinates of paths `8b..8b + 8` as three runs of eight, so
+/// that the lanes of a run of eight paths load and store as whole vectors
+/// ([`Soa3::lanes`], [`Soa3::set_lanes`]) rather than gathered one path at a time, and a
+/// path's entry is one block look-up.
+pub(super) struct Soa3(Vec<V3<F8>>);
+
+impl Soa3 {
+    /// Entry `i`.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Vec3 {
+        self.0[i / LANES].lane(i % LANES)
+    }
+
+    /// Sets entry `i`.
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, v: Vec3) {
+        let (b, j) = (&mut self.0[i / LANES], i % LANES);
+        (b.x.0[j], b.y.0[j], b.z.0[j]) = (v.x, v.y, v.z);
+    }
+
+    /// Entries `i..i + 8` in lanes, `i` a multiple of 8.
+    #[inline(always)]
+    pub fn lanes(&self, i: usize) -> V3<F8> {
+        debug_assert_eq!(i % LANES, 0);
+        self.0[i / LANES]
+    }
+
+    /// Sets entries `i..i + 8` to the lanes of `v`, `i` a multiple of 8.
+    #[inline(always)]
+    pub fn set_lanes(&mut self, i: usize, v: V3<F8>) {
+        debug_assert_eq!(i % LANES, 0);
+        self.0[i / LANES] = v;
+    }
+
+    /// Copies entry `i` to `k`.
+    #[inline(always)]
+    fn copy(&mut self, i: usize, k: usize) {
+        let v = self.get(i);
+        self.set(k, v);
+    }
+
+    fn with_capacity(n: usize) -> Self {
+        Soa3(Vec::with_capacity(n.div_ceil(LANES)))
+    }
+
+    /// Room for `n` entries; the new blocks hold `v` in every lane (the entries of a
+    /// block that was partly in use keep what they held).
+    fn resize(&mut self, n: usize, v: Vec3) {
+        self.0.resize(n.div_ceil(LANES), V3::splat(v));
+    }
+
+    /// Keeps the blocks of the first `n` entries.
+    fn truncate(&mut self, n: usize) {
+        self.0.truncate(n.div_ceil(LANES));
+    }
+}
+
+/// What a path's surface point holds besides its geometry (kept a coordinate per
+/// array): the shape and material hit, and the side.
+#[derive(Clone, Copy, Default)]
+pub(super) struct PointTag {
+    material: u32,
+    geom: u32,
+    front: bool,
+}
 
 /// The paths of one batch, one entry per path in every array; entry `i` of each array is
 /// path `i`. Stages read and write whole arrays; the paths that ended are removed,
 /// keeping the order of the others, by [`Paths::compact_rays`] after the shading stage
 /// and by the surface stages themselves, which write the paths that go on to slots
 /// `0..k` as they go ([`Paths::keep_surface_path`]). An entry a stage does not keep may
-/// hold a stale value: every stage writes a field before a later one reads it.
+/// hold a stale value: every stage writes a field before a later one reads it. What the
+/// shading stage reads and writes in lanes (the surface point's geometry, `wo`, the
+/// path weight, the point left from) is stored a coordinate per array ([`Soa3`]).
 pub(super) struct Paths<S> {
     /// The pixel (index into the batch's row) the path adds to.
     pub pixel: Vec<u32>,
@@ -20,20 +91,26 @@ pub(super) struct Paths<S> {
     /// Its closest hit.
     pub hit: Vec<Option<Hit>>,
     /// The path weight (throughput).
-    pub w: Vec<Vec3>,
+    pub w: Soa3,
     /// Scattering events so far (0 at the first visible surface).
     pub bounce: Vec<u32>,
     /// The density of the BRDF sample that made `ray`, for the MIS weight of a light it
     /// hits.
     pub pdf_brdf: Vec<f32>,
     /// The surface point `ray` left from.
-    pub from: Vec<Vec3>,
-    /// The surface point the path is at.
-    pub point: Vec<SurfacePoint>,
+    pub from: Soa3,
+    /// The surface point the path is at ([`Paths::set_point`], [`Paths::point`]): its
+    /// position, normals and offset origin ([`SurfacePoint`]'s fields of those names),
+    /// and the rest.
+    p: Soa3,
+    ng: Soa3,
+    ns: Soa3,
+    origin: Soa3,
+    tag: Vec<PointTag>,
     /// Its BRDF.
     pub brdf: Vec<SurfaceBrdf>,
     /// The direction back along `ray`, unit.
-    pub wo: Vec<Vec3>,
+    pub wo: Soa3,
     /// In the shading stage: false once the path has ended (removed by
     /// [`Paths::compact_rays`]).
     pub alive: Vec<bool>,
@@ -47,14 +124,59 @@ impl<S> Paths<S> {
             sampler: Vec::with_capacity(n),
             ray: Vec::with_capacity(n),
             hit: Vec::with_capacity(n),
-            w: Vec::with_capacity(n),
+            w: Soa3::with_capacity(n),
             bounce: Vec::with_capacity(n),
             pdf_brdf: Vec::with_capacity(n),
-            from: Vec::with_capacity(n),
-            point: Vec::with_capacity(n),
+            from: Soa3::with_capacity(n),
+            p: Soa3::with_capacity(n),
+            ng: Soa3::with_capacity(n),
+            ns: Soa3::with_capacity(n),
+            origin: Soa3::with_capacity(n),
+            tag: Vec::with_capacity(n),
             brdf: Vec::with_capacity(n),
-            wo: Vec::with_capacity(n),
+            wo: Soa3::with_capacity(n),
             alive: Vec::with_capacity(n),
+        }
+    }
+
+    /// Path `i`'s surface point.
+    #[inline(always)]
+    pub fn point(&self, i: usize) -> SurfacePoint {
+        let tag = self.tag[i];
+        SurfacePoint {
+            p: self.p.get(i),
+            ng: self.ng.get(i),
+            ns: self.ns.get(i),
+            material: tag.material,
+            geom: tag.geom,
+            front: tag.front,
+            origin: self.origin.get(i),
+        }
+    }
+
+    /// Sets path `i`'s surface point.
+    #[inline(always)]
+    pub fn set_point(&mut self, i: usize, q: &SurfacePoint) {
+        self.p.set(i, q.p);
+        self.ng.set(i, q.ng);
+        self.ns.set(i, q.ns);
+        self.origin.set(i, q.origin);
+        self.tag[i] = PointTag {
+            material: q.material,
+            geom: q.geom,
+            front: q.front,
+        };
+    }
+
+    /// The surface points of paths `i..i + 8` and their `wo`, in lanes.
+    #[inline(always)]
+    pub fn surface_lanes(&self, i: usize) -> SurfaceLanes {
+        SurfaceLanes {
+            p: self.p.lanes(i),
+            ns: self.ns.lanes(i),
+            ng: self.ng.lanes(i),
+            origin: self.origin.lanes(i),
+            wo: self.wo.lanes(i),
         }
     }
 
@@ -91,10 +213,10 @@ impl<S> Paths<S> {
         self.pixel[k] = self.pixel[i];
         self.sampler.swap(k, i);
         self.ray[k] = self.ray[i];
-        self.w[k] = self.w[i];
+        self.w.copy(i, k);
         self.bounce[k] = self.bounce[i];
         self.pdf_brdf[k] = self.pdf_brdf[i];
-        self.from[k] = self.from[i];
+        self.from.copy(i, k);
         self.alive[k] = true;
     }
 
@@ -122,7 +244,10 @@ impl<S> Paths<S> {
         self.bounce.resize(n, 0);
         self.pdf_brdf.resize(n, 0.0);
         self.from.resize(n, Vec3::ZERO);
-        self.point.resize(n, SurfacePoint::default());
+        for a in [&mut self.p, &mut self.ng, &mut self.ns, &mut self.origin] {
+            a.resize(n, Vec3::ZERO);
+        }
+        self.tag.resize(n, PointTag::default());
         self.brdf.resize(n, SurfaceBrdf::default());
         self.wo.resize(n, Vec3::ZERO);
         self.alive.resize(n, true);
@@ -143,7 +268,10 @@ impl<S> Paths<S> {
         self.bounce.truncate(k);
         self.pdf_brdf.truncate(k);
         self.from.truncate(k);
-        self.point.truncate(k);
+        for a in [&mut self.p, &mut self.ng, &mut self.ns, &mut self.origin] {
+            a.truncate(k);
+        }
+        self.tag.truncate(k);
         self.brdf.truncate(k);
         self.wo.truncate(k);
         self.alive.truncate(k);
