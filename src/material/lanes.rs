@@ -1,11 +1,11 @@
-//! Eight surfaces' BRDFs in lanes: Lambertian, or glossy with the GGX lobe. Every formula
-//! is the scalar BRDF's own ([`lambertian_eval`], [`glossy_eval`], [`glossy_pdf`],
-//! [`ggx_sample_visible`], …), so each lane gives the bits [`Brdf`] gives that surface;
-//! what differs is only that the lanes evaluate both lobes and select. Phong and Beckmann
-//! lobes and glass are not in lanes ([`BrdfLanes::gather`] refuses them; the caller takes
-//! [`Brdf`] lane by lane).
+//! Eight surfaces' BRDFs in lanes: Lambertian, or glossy with a microfacet lobe (GGX's,
+//! or Beckmann's or Phong's, [`super::LobeLanes`]). Every formula is the scalar BRDF's
+//! own ([`lambertian_eval`], [`glossy_eval`], [`glossy_pdf`], the distributions' `D`,
+//! `G1`, sampling and density), so each lane gives the bits [`Brdf`] gives that surface;
+//! what differs is only that the lanes evaluate both lobes and select. Glass is not in
+//! lanes ([`BrdfLanes::gather`] refuses it; the caller takes [`Brdf`] path by path).
 
-use super::microfacet::{ggx_d, ggx_g1, ggx_pdf, ggx_sample_visible, mirror};
+use super::microfacet::{GgxLanes, LobeLanes, mirror};
 use super::{
     Distribution, SurfaceBrdf, cosine_hemisphere, glossy_eval, glossy_pdf, lambertian_eval,
     lambertian_pdf, lambertian_sample,
@@ -14,22 +14,23 @@ use crate::lanes::{Basis, F8, M8, Mask, Real, V3};
 use crate::math::Vec3;
 use crate::sampler::Sampler;
 
-/// The BRDFs of eight surfaces, in lanes.
+/// The BRDFs of eight surfaces, in lanes, their microfacet lobes `L` (GGX's by default;
+/// [`super::ExpLobeLanes`] for Beckmann's and Phong's).
 #[derive(Clone, Copy, Debug)]
-pub struct BrdfLanes {
+pub struct BrdfLanes<L = GgxLanes> {
     kd: V3<F8>,
     ks: V3<F8>,
-    /// The GGX width (1 in Lambertian lanes, unused there).
-    width: F8,
+    /// The microfacet lobes (placeholders in Lambertian lanes, unused there).
+    lobe: L,
     /// The probability of sampling the microfacet lobe (0 in Lambertian lanes).
     p_specular: F8,
     /// The lanes with a microfacet lobe.
     glossy: M8,
 }
 
-impl BrdfLanes {
-    /// The lanes of eight BRDFs; `None` if a glossy one has a Phong or Beckmann lobe, or
-    /// one is glass.
+impl<L: LobeLanes> BrdfLanes<L> {
+    /// The lanes of eight BRDFs; `None` if a glossy one has a lobe of another kind than
+    /// `L`'s, or one is glass.
     #[inline(always)]
     pub fn gather(brdf: &[SurfaceBrdf; 8]) -> Option<Self> {
         let mut kd = [Vec3::ZERO; 8];
@@ -48,15 +49,11 @@ impl BrdfLanes {
             }
         }
         let glossy = M8::from_fn(|i| dist[i].is_some());
-        let width = if glossy.any() {
-            Distribution::ggx_widths(dist)?
-        } else {
-            F8::splat(1.0)
-        };
+        let lobe = L::gather(dist)?;
         Some(BrdfLanes {
             kd: V3::from_fn(|i| kd[i]),
             ks: V3::from_fn(|i| ks[i]),
-            width,
+            lobe,
             p_specular: F8(p),
             glossy,
         })
@@ -71,17 +68,17 @@ impl BrdfLanes {
         if !self.glossy.any() {
             return (f_diffuse, pdf_diffuse);
         }
-        let w = self.width;
+        let lobe = self.lobe;
         let f_glossy = glossy_eval(
             self.kd,
             self.ks,
-            |c, s2| ggx_d(w, c, s2),
-            |c, s2| ggx_g1(w, c, s2),
+            |c, s2| lobe.d(c, s2),
+            |c, s2| lobe.g1(c, s2),
             n,
             wo,
             wi,
         );
-        let pdf_glossy = glossy_pdf(self.p_specular, |o, i| ggx_pdf(w, o, i), n, wo, wi);
+        let pdf_glossy = glossy_pdf(self.p_specular, |o, i| lobe.pdf(o, i), n, wo, wi);
         (
             V3::select(self.glossy, f_glossy, f_diffuse),
             F8::select(self.glossy, pdf_glossy, pdf_diffuse),
@@ -105,7 +102,7 @@ impl BrdfLanes {
         let u = S::next_2d_x8(samplers);
         let diffuse = frame.to_world(cosine_hemisphere(u));
         let wo_local = frame.to_local(wo);
-        let m = ggx_sample_visible(self.width, wo_local, u);
+        let m = self.lobe.sample_normal(wo_local, u);
         let reflected = frame.to_world(mirror(wo_local, m));
         // A grazing `wo` below the lobe reflects nothing: `-n` ends the path.
         let reflected = V3::select(wo_local.z.le(F8::splat(0.0)), -n, reflected);

@@ -13,6 +13,7 @@
 use super::phong_shadowing::PhongShadowing;
 use crate::lanes::{F8, Real, V3};
 use crate::math::{Vec2, Vec3};
+use crate::math::{exp, ln};
 use std::f32::consts::PI;
 use std::fmt;
 use std::str::FromStr;
@@ -97,18 +98,8 @@ impl Distribution {
             return 0.0;
         }
         match self.kind {
-            Microfacet::Phong => (self.exponent + 2.0) / (2.0 * PI) * cos.powf(self.exponent),
-            Microfacet::Beckmann => {
-                let a2 = self.width * self.width;
-                let c2 = cos * cos;
-                let e = (-sin2 / (c2 * a2)).exp();
-                // e > 0 bounds tan²θ by ~100 α², so c2² cannot underflow here.
-                if e == 0.0 {
-                    0.0
-                } else {
-                    e / (PI * a2 * c2 * c2)
-                }
-            }
+            Microfacet::Phong => phong_d(self.exponent, cos),
+            Microfacet::Beckmann => beckmann_d(self.width, cos, sin2),
             Microfacet::Ggx => ggx_d(self.width, cos, sin2),
         }
     }
@@ -124,13 +115,7 @@ impl Distribution {
         match self.kind {
             Microfacet::Phong => self.phong.g1(cos, self.width * sin2.sqrt()),
             Microfacet::Ggx => ggx_g1(self.width, cos, sin2),
-            Microfacet::Beckmann => {
-                let tan2 = sin2 / (cos * cos);
-                if tan2 == 0.0 {
-                    return 1.0;
-                }
-                1.0 / (1.0 + beckmann_lambda(1.0 / (self.width * tan2.sqrt())))
-            }
+            Microfacet::Beckmann => beckmann_g1(self.width, cos, sin2),
         }
     }
 
@@ -146,22 +131,13 @@ impl Distribution {
     /// numbers: drawn from `D(m) cos θm` (Phong, Beckmann) or from the normals visible from
     /// `wo` (GGX). Its density is [`Distribution::normal_pdf`].
     pub fn sample_normal(&self, wo: Vec3, u: Vec2) -> Vec3 {
-        let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.y);
+        let u = (u.x, u.y);
         match self.kind {
-            Microfacet::Phong => {
-                // CDF of cos θm: 1 − cos^(e+2).
-                let cos = u.x.powf(1.0 / (self.exponent + 2.0));
-                let sin = (1.0 - cos * cos).max(0.0).sqrt();
-                Vec3::new(sin * cos_p, sin * sin_p, cos)
-            }
-            Microfacet::Beckmann => {
-                let tan2 = -self.width * self.width * (1.0 - u.x).ln();
-                let cos = 1.0 / (1.0 + tan2).sqrt();
-                let sin = (tan2 / (1.0 + tan2)).sqrt();
-                Vec3::new(sin * cos_p, sin * sin_p, cos)
-            }
-            Microfacet::Ggx => ggx_sample_visible(self.width, V3::from(wo), (u.x, u.y)).into(),
+            Microfacet::Phong => phong_sample(self.exponent, u),
+            Microfacet::Beckmann => beckmann_sample(self.width, u),
+            Microfacet::Ggx => ggx_sample_visible(self.width, V3::from(wo), u),
         }
+        .into()
     }
 
     /// The density (per solid angle of `m`) with which [`Distribution::sample_normal`]
@@ -191,32 +167,224 @@ impl Distribution {
     /// Solid-angle density with which [`Distribution::sample`] returns `wi` for `wo` (both
     /// local unit vectors; `wi` may be below the surface).
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if self.kind == Microfacet::Ggx {
-            return ggx_pdf(self.width, V3::from(wo), V3::from(wi));
+        let (wo, wi) = (V3::from(wo), V3::from(wi));
+        match self.kind {
+            Microfacet::Ggx => ggx_pdf(self.width, wo, wi),
+            _ => mirrored_normal_pdf(|c, s2| self.d(c, s2), wo, wi),
         }
-        let Some(h) = (wo + wi).try_normalize() else {
-            return 0.0;
-        };
-        // The microfacet normal that mirrors wo into wi, on the upper side.
-        let h = if h.z < 0.0 { -h } else { h };
-        let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
-        let wo_h = wo.dot(h);
-        // Phong and Beckmann sample D(m) cos θm.
-        if wo_h == 0.0 {
-            return 0.0;
-        }
-        self.d(cos, sin2) * cos / (4.0 * wo_h.abs())
     }
+}
 
-    /// The GGX widths of eight lanes' distributions (1 where a lane has none), `None`
-    /// unless all are GGX (the only kind whose lobe runs in lanes; Phong and Beckmann take
-    /// their scalar code lane by lane).
-    pub fn ggx_widths(d: [Option<&Distribution>; 8]) -> Option<F8> {
+/// Eight lanes' microfacet lobes of one kind, for [`super::BrdfLanes`]: [`Distribution`]'s
+/// `D`, `G1`, sampling and density in lanes, each lane the bits of its scalar call.
+pub trait LobeLanes: Copy {
+    /// The lobes of eight lanes' distributions (`None` where a lane has none;
+    /// placeholders there); `None` unless those there are all of this kind.
+    fn gather(d: [Option<&Distribution>; 8]) -> Option<Self>;
+    /// [`Distribution::d`].
+    fn d(&self, cos: F8, sin2: F8) -> F8;
+    /// [`Distribution::g1`].
+    fn g1(&self, cos: F8, sin2: F8) -> F8;
+    /// [`Distribution::sample_normal`].
+    fn sample_normal(&self, wo: V3<F8>, u: (F8, F8)) -> V3<F8>;
+    /// [`Distribution::pdf`].
+    fn pdf(&self, wo: V3<F8>, wi: V3<F8>) -> F8;
+}
+
+/// GGX lobes in lanes: their widths (1 where a lane has none).
+#[derive(Clone, Copy, Debug)]
+pub struct GgxLanes {
+    width: F8,
+}
+
+impl LobeLanes for GgxLanes {
+    #[inline(always)]
+    fn gather(d: [Option<&Distribution>; 8]) -> Option<Self> {
         d.iter()
             .flatten()
             .all(|d| d.kind == Microfacet::Ggx)
-            .then(|| F8::from_fn(|i| d[i].map_or(1.0, |d| d.width)))
+            .then(|| GgxLanes {
+                width: F8::from_fn(|i| d[i].map_or(1.0, |d| d.width)),
+            })
     }
+    #[inline(always)]
+    fn d(&self, cos: F8, sin2: F8) -> F8 {
+        ggx_d(self.width, cos, sin2)
+    }
+    #[inline(always)]
+    fn g1(&self, cos: F8, sin2: F8) -> F8 {
+        ggx_g1(self.width, cos, sin2)
+    }
+    #[inline(always)]
+    fn sample_normal(&self, wo: V3<F8>, u: (F8, F8)) -> V3<F8> {
+        ggx_sample_visible(self.width, wo, u)
+    }
+    #[inline(always)]
+    fn pdf(&self, wo: V3<F8>, wi: V3<F8>) -> F8 {
+        ggx_pdf(self.width, wo, wi)
+    }
+}
+
+/// Beckmann or Phong lobes in lanes (all of one kind; placeholders in lanes without one).
+/// Phong's `G1` reads its table lane by lane.
+// Phong's tables make its variant the larger; the lanes are built once per eight paths.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug)]
+pub enum ExpLobeLanes {
+    /// Beckmann's, of widths `width`.
+    Beckmann {
+        /// Per lane.
+        width: F8,
+    },
+    /// Phong's, of exponents `exponent`.
+    Phong {
+        /// Per lane.
+        exponent: F8,
+        /// Per lane.
+        width: F8,
+        /// Per lane.
+        shadowing: [PhongShadowing; 8],
+    },
+}
+
+impl LobeLanes for ExpLobeLanes {
+    fn gather(d: [Option<&Distribution>; 8]) -> Option<Self> {
+        let kind = d.iter().flatten().next()?.kind;
+        if !d.iter().flatten().all(|d| d.kind == kind) {
+            return None;
+        }
+        let width = F8::from_fn(|i| d[i].map_or(1.0, |d| d.width));
+        match kind {
+            Microfacet::Ggx => None,
+            Microfacet::Beckmann => Some(Self::Beckmann { width }),
+            Microfacet::Phong => Some(Self::Phong {
+                exponent: F8::from_fn(|i| d[i].map_or(0.0, |d| d.exponent)),
+                width,
+                shadowing: std::array::from_fn(|i| d[i].map_or_else(Default::default, |d| d.phong)),
+            }),
+        }
+    }
+
+    #[inline(always)]
+    fn d(&self, cos: F8, sin2: F8) -> F8 {
+        match *self {
+            Self::Phong { exponent, .. } => phong_d(exponent, cos),
+            Self::Beckmann { width } => beckmann_d(width, cos, sin2),
+        }
+    }
+
+    #[inline(always)]
+    fn g1(&self, cos: F8, sin2: F8) -> F8 {
+        match self {
+            Self::Phong {
+                width, shadowing, ..
+            } => F8::from_fn(|i| {
+                let c = cos.0[i];
+                if c <= 0.0 {
+                    0.0
+                } else {
+                    shadowing[i].g1(c, width.0[i] * sin2.0[i].sqrt())
+                }
+            }),
+            Self::Beckmann { width } => beckmann_g1(*width, cos, sin2),
+        }
+    }
+
+    #[inline(always)]
+    fn sample_normal(&self, _wo: V3<F8>, u: (F8, F8)) -> V3<F8> {
+        match *self {
+            Self::Phong { exponent, .. } => phong_sample(exponent, u),
+            Self::Beckmann { width } => beckmann_sample(width, u),
+        }
+    }
+
+    #[inline(always)]
+    fn pdf(&self, wo: V3<F8>, wi: V3<F8>) -> F8 {
+        mirrored_normal_pdf(|c, s2| self.d(c, s2), wo, wi)
+    }
+}
+
+/// `x^y` for `x ≥ 0` as `e^{y ln x}` ([`exp`], [`ln`]), in lanes.
+#[inline(always)]
+fn pow<R: Real>(x: R, y: R) -> R {
+    exp(y * ln(x))
+}
+
+/// Phong's `D(m) = (e + 2) / 2π · cos^e θm` of exponent `exponent`, 0 below the normal;
+/// in lanes.
+#[inline(always)]
+pub fn phong_d<R: Real>(exponent: R, cos: R) -> R {
+    let zero = R::splat(0.0);
+    let d = (exponent + R::splat(2.0)) / R::splat(2.0 * PI) * pow(cos, exponent);
+    R::select(cos.le(zero), zero, d)
+}
+
+/// Beckmann's `D(m) = e^{−tan²θ / α²} / (π α² cos⁴θ)` of width `width`, 0 below the
+/// normal and where the exponential underflows; in lanes.
+#[inline(always)]
+pub fn beckmann_d<R: Real>(width: R, cos: R, sin2: R) -> R {
+    let zero = R::splat(0.0);
+    let a2 = width * width;
+    let c2 = cos * cos;
+    let e = exp(-sin2 / (c2 * a2));
+    // e > 0 bounds tan²θ by ~100 α², so c2² cannot underflow where it is used.
+    R::select(
+        cos.le(zero) | e.eq(zero),
+        zero,
+        e / (R::splat(PI) * a2 * c2 * c2),
+    )
+}
+
+/// Beckmann's Smith `G1 = 1 / (1 + Λ(1 / (α tan θ)))` of a direction at `cos`, `sin2`
+/// from the normal (0 below it, 1 along it); in lanes.
+#[inline(always)]
+pub fn beckmann_g1<R: Real>(width: R, cos: R, sin2: R) -> R {
+    let (zero, one) = (R::splat(0.0), R::splat(1.0));
+    let tan2 = sin2 / (cos * cos);
+    let g = one / (one + beckmann_lambda(one / (width * tan2.sqrt())));
+    R::select(cos.le(zero), zero, R::select(tan2.eq(zero), one, g))
+}
+
+/// A microfacet normal drawn from Phong's `D(m) cos θm` (the CDF of `cos θm` is
+/// `1 − cos^{e+2}`), from two uniform numbers; in lanes.
+#[inline(always)]
+pub fn phong_sample<R: Real>(exponent: R, u: (R, R)) -> V3<R> {
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    let one = R::splat(1.0);
+    let cos = pow(u.0, one / (exponent + R::splat(2.0)));
+    let sin = (one - cos * cos).max(R::splat(0.0)).sqrt();
+    V3::new(sin * cos_p, sin * sin_p, cos)
+}
+
+/// A microfacet normal drawn from Beckmann's `D(m) cos θm`, from two uniform numbers; in
+/// lanes.
+#[inline(always)]
+pub fn beckmann_sample<R: Real>(width: R, u: (R, R)) -> V3<R> {
+    let (sin_p, cos_p) = crate::math::sin_cos_2pi(u.1);
+    let one = R::splat(1.0);
+    let tan2 = -width * width * ln(one - u.0);
+    let cos = one / (one + tan2).sqrt();
+    let sin = (tan2 / (one + tan2)).sqrt();
+    V3::new(sin * cos_p, sin * sin_p, cos)
+}
+
+/// The density of a normal drawn from `D(m) cos θm` (Phong, Beckmann; `d` its `D`) and
+/// mirrored ([`mirror`]) at `wi`, local unit directions: `D(h) cos θh / (4 |wo·h|)` with
+/// `h` the half vector on the upper side, 0 where there is none or `wo·h = 0`; in lanes.
+#[inline(always)]
+fn mirrored_normal_pdf<R: Real>(d: impl Fn(R, R) -> R, wo: V3<R>, wi: V3<R>) -> R {
+    let zero = R::splat(0.0);
+    // The half vector (`Vec3::try_normalize`: none when the sum's length is 0 or not
+    // finite), on the upper side.
+    let sum = wo + wi;
+    let rcp = R::splat(1.0) / sum.length_squared().sqrt();
+    let some = rcp.is_finite() & rcp.gt(zero);
+    let h = sum * rcp;
+    let h = V3::select(h.z.lt(zero), -h, h);
+    let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
+    let wo_h = wo.dot(h);
+    let pdf = d(cos, sin2) * cos / (R::splat(4.0) * wo_h.abs());
+    R::select(some & !wo_h.eq(zero), pdf, zero)
 }
 
 /// `wo` mirrored about the unit normal `m`: `2 (wo·m) m − wo`, in lanes.
@@ -295,16 +463,15 @@ pub fn ggx_pdf<R: Real>(width: R, wo: V3<R>, wi: V3<R>) -> R {
 /// Beckmann's Smith `Λ(a) = (erfc(a) e^{a²} · (−1) + 1 / (a √π)) · e^{−a²} / 2` with
 /// `a = 1 / (α tan θ)`, `erfc` from Abramowitz & Stegun 7.1.26 (absolute error below
 /// 1.5e-7), clamped at 0 where that error would make it negative.
-fn beckmann_lambda(a: f32) -> f32 {
-    if a > 6.0 {
-        // Λ < 1e-17.
-        return 0.0;
-    }
-    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+fn beckmann_lambda<R: Real>(a: R) -> R {
+    let c = |v: f32| R::splat(v);
+    let t = c(1.0) / (c(1.0) + c(0.327_591_1) * a);
     // erfc(a) · e^{a²}.
     let erfc_scaled = t
-        * (0.254_829_6
-            + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152 + t * 1.061_405_4))));
-    let lambda = 0.5 * (-a * a).exp() * (1.0 / (a * std::f32::consts::PI.sqrt()) - erfc_scaled);
-    lambda.max(0.0)
+        * (c(0.254_829_6)
+            + t * (c(-0.284_496_74)
+                + t * (c(1.421_413_8) + t * (c(-1.453_152) + t * c(1.061_405_4)))));
+    let lambda = c(0.5) * exp(-a * a) * (c(1.0) / (a * c(PI.sqrt())) - erfc_scaled);
+    // Λ < 1e-17 past 6.
+    R::select(a.gt(c(6.0)), c(0.0), lambda.max(c(0.0)))
 }

@@ -16,7 +16,7 @@ mod tests;
 
 pub use dielectric::Dielectric;
 pub use lanes::BrdfLanes;
-pub use microfacet::{Distribution, Microfacet};
+pub use microfacet::{Distribution, ExpLobeLanes, GgxLanes, LobeLanes, Microfacet};
 
 use crate::lanes::{Basis, Real, V3};
 use crate::math::{Frame, Vec3};

@@ -55,7 +55,7 @@ fn table() -> &'static Table {
 /// Phong's Smith `G1` for one exponent: the four table rows about its `x = α²` and their
 /// cubic (four-point Lagrange) weights, so that a call interpolates only in `y`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub(super) struct PhongShadowing {
+pub struct PhongShadowing {
     /// First of the four rows (shifted inwards at the table's edges).
     base: usize,
     weights: [f32; 4],

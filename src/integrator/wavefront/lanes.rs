@@ -3,21 +3,21 @@
 //!
 //! The arithmetic is the scalar loop's own, written once over the lane type: the
 //! sampler's draws ([`Sampler::next_2d_x8`]), the cone sampling of a sphere light
-//! ([`sample_cone`]), the BRDFs ([`BrdfLanes`]: Lambertian and GGX glossy), the power
+//! ([`sample_cone`]), the BRDFs ([`BrdfLanes`]: Lambertian and glossy), the power
 //! heuristic, the area sampling of a sphere light and its geometry factor, and the
 //! ray-origin offset. Each lane
 //! rounds as the scalar operation does, and the decisions (a light sample refused, a
 //! path absorbed) are the scalar loop's comparisons, NaN cases included, so a lane ends
 //! with the bits the scalar loop gives that path. What stays scalar per lane: the light
-//! picked (a table look-up), and what the lanes do not cover: Phong and Beckmann lobes
-//! (their eval and pdf lane by lane, their `SampleBRDF` path by path), which take the
-//! scalar loop's functions.
+//! picked (a table look-up), Phong's shadowing term (another), and glass, which takes
+//! the scalar loop's functions path by path. Beckmann and Phong lobes run in lanes of
+//! their own ([`crate::material::ExpLobeLanes`]), out of line from the GGX ones.
 
 use super::super::PathTracer;
 use super::super::path::{SHADOW_RAY_SHRINK, power_heuristic};
 use crate::lanes::{Bits, F8, M8, Mask, Real, U8, V3};
 use crate::light::{Light, geometry_factor_lanes, sample_cone, sample_sphere_area};
-use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
+use crate::material::{Brdf, BrdfLanes, LobeLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{SphereLight, SurfacePoint};
@@ -76,9 +76,9 @@ pub(super) struct ScatterLanes {
 /// The eight BRDFs' `(eval, pdf)` for directions `wi`: in lanes where [`BrdfLanes`]
 /// takes them (`lanes`), else lane by lane through [`Brdf`].
 #[inline(always)]
-fn eval_pdf(
+fn eval_pdf<L: LobeLanes>(
     brdf: &[SurfaceBrdf; 8],
-    lanes: Option<&BrdfLanes>,
+    lanes: Option<&BrdfLanes<L>>,
     at: &SurfaceLanes,
     wi: V3<F8>,
 ) -> (V3<F8>, F8) {
@@ -190,11 +190,11 @@ fn links(
 /// for a scene without lights (the caller takes the scalar stage, which draws no number
 /// either). One copy per strategy (a strategy matched inside cost MIS 4 %).
 #[inline(always)]
-pub(super) fn connect_light<S: Sampler, const AREA: bool>(
+pub(super) fn connect_light<S: Sampler, L: LobeLanes, const AREA: bool>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
     brdf: &[SurfaceBrdf; 8],
-    lanes: Option<&BrdfLanes>,
+    lanes: Option<&BrdfLanes<L>>,
     samplers: &mut [S; 8],
 ) -> Option<LinkLanes> {
     let (light, u) = pick_lights(t, samplers)?;
@@ -238,10 +238,10 @@ pub(super) fn connect_light<S: Sampler, const AREA: bool>(
 /// Russian roulette, then `SampleBRDF` of eight surfaces whose BRDFs are `brdf`
 /// ([`PathTracer::scatter`] in lanes), for paths at `bounce` of weights `w`.
 #[inline(always)]
-pub(super) fn scatter<S: Sampler>(
+pub(super) fn scatter<S: Sampler, L: LobeLanes>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
-    brdf: &BrdfLanes,
+    brdf: &BrdfLanes<L>,
     bounce: &[u32],
     w: V3<F8>,
     samplers: &mut [S; 8],

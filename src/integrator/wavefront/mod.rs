@@ -38,7 +38,7 @@ use super::{PathTracer, RayCounts, Strategy, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
 use crate::lanes::{F8, LANES, Real, V3, with_widest_isa};
-use crate::material::{Brdf, BrdfLanes, SurfaceBrdf};
+use crate::material::{Brdf, BrdfLanes, ExpLobeLanes, GgxLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use paths::Paths;
@@ -386,9 +386,9 @@ impl<'t, 'a> Wavefront<'t, 'a> {
     /// At every path's surface point, `SampleLight` and its shadow ray, then Russian
     /// roulette and `SampleBRDF`: the shadow rays to trace and the extension rays of the
     /// paths that go on. Eight paths at a time in lanes ([`lanes::connect_light`],
-    /// [`lanes::scatter`]), gathered once for both; eight with a Phong or Beckmann lobe
-    /// among them (for `SampleBRDF`), eight with glass among them (for both), and the
-    /// rest, path by path.
+    /// [`lanes::scatter`]), loaded once for both (eight with Beckmann or Phong lobes in
+    /// a copy of their own, [`Self::shade_exp_lobes`]); eight with glass among them, and
+    /// the rest, path by path.
     #[inline(always)]
     fn shade<S: Sampler>(
         &self,
@@ -403,19 +403,27 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             let at = paths.surface_lanes(done);
             let w = paths.w.lanes(done);
             let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
-            let brdf = BrdfLanes::gather(surfaces);
+            let brdf = BrdfLanes::<GgxLanes>::gather(surfaces);
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
             // Glass connects through its surface too, and not at all when smooth: path by
             // path.
             let glass = surfaces.iter().any(|b| b.transmits());
+            if brdf.is_none()
+                && !glass
+                && let Some(other) = BrdfLanes::<ExpLobeLanes>::gather(surfaces)
+            {
+                self.shade_exp_lobes(paths, done, &other, shadows, counts);
+                done += LANES;
+                continue;
+            }
             let t = self.tracer;
             let links = match t.strategy {
                 _ if glass => None,
                 Strategy::Mis => {
-                    lanes::connect_light::<S, false>(t, &at, surfaces, brdf.as_ref(), samplers)
+                    lanes::connect_light::<S, _, false>(t, &at, surfaces, brdf.as_ref(), samplers)
                 }
                 Strategy::Explicit => {
-                    lanes::connect_light::<S, true>(t, &at, surfaces, brdf.as_ref(), samplers)
+                    lanes::connect_light::<S, _, true>(t, &at, surfaces, brdf.as_ref(), samplers)
                 }
                 // No connection, no number drawn.
                 Strategy::Implicit => None,
@@ -438,23 +446,56 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             let bounce = &paths.bounce[r.clone()];
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
             let sc = lanes::scatter(self.tracer, &at, &brdf, bounce, w, samplers);
-            // Every lane is written, the paths that end too (they are compacted away
-            // unread): no branch on the roulette's random outcome.
-            counts.below_surface += u64::from((!sc.absorbed & sc.below).count());
-            let goes_on = !(sc.absorbed | sc.below);
-            paths.w.set_lanes(done, w * sc.weight);
-            paths.from.set_lanes(done, at.p);
-            paths.pdf_brdf[r.clone()].copy_from_slice(&sc.pdf_brdf.0);
-            for (k, i) in r.enumerate() {
-                paths.alive[i] = goes_on.get(k);
-                paths.ray[i] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
-            }
+            paths.write_scatter(done, &at, w, &sc, counts);
             done += LANES;
         }
         for i in done..paths.len() {
             self.connect_one(paths, i, shadows);
             self.scatter_one(paths, i, counts);
         }
+    }
+
+    /// [`Self::shade`]'s eight paths from `i` whose glossy lobes are Beckmann's or
+    /// Phong's (`brdf`), in lanes: `SampleLight`, roulette and `SampleBRDF` as for GGX's,
+    /// out of line (compiled for AVX2 where the CPU has it), so that the GGX lanes'
+    /// copy, the default's, stays as small as it was. (Inlined beside them, the two lobes
+    /// cost the bundled scene 2 % of its instructions.)
+    #[inline(never)]
+    fn shade_exp_lobes<S: Sampler>(
+        &self,
+        paths: &mut Paths<S>,
+        i: usize,
+        brdf: &BrdfLanes<ExpLobeLanes>,
+        shadows: &mut Shadows,
+        counts: &mut RayCounts,
+    ) {
+        with_widest_isa(
+            #[inline(always)]
+            || {
+                let r = i..i + LANES;
+                let at = paths.surface_lanes(i);
+                let w = paths.w.lanes(i);
+                let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+                let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
+                let t = self.tracer;
+                let links = match t.strategy {
+                    Strategy::Mis => {
+                        lanes::connect_light::<S, _, false>(t, &at, surfaces, Some(brdf), samplers)
+                    }
+                    Strategy::Explicit => {
+                        lanes::connect_light::<S, _, true>(t, &at, surfaces, Some(brdf), samplers)
+                    }
+                    Strategy::Implicit => None,
+                };
+                if let Some(links) = links {
+                    shadows.push_lanes(&links, w, &paths.pixel[r.clone()]);
+                }
+                let bounce = &paths.bounce[r.clone()];
+                let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
+                let sc = lanes::scatter(t, &at, brdf, bounce, w, samplers);
+                paths.write_scatter(i, &at, w, &sc, counts);
+            },
+        )
     }
 
     /// `SampleLight` for path `i` alone.

@@ -1,6 +1,7 @@
 //! The live paths of a batch as structure of arrays, compacted between stages.
 
-use super::lanes::SurfaceLanes;
+use super::super::RayCounts;
+use super::lanes::{ScatterLanes, SurfaceLanes};
 use crate::lanes::{F8, LANES, V3};
 use crate::material::SurfaceBrdf;
 use crate::math::{Ray, Vec3};
@@ -136,6 +137,29 @@ impl<S> Paths<S> {
             brdf: Vec::with_capacity(n),
             wo: Soa3::with_capacity(n),
             alive: Vec::with_capacity(n),
+        }
+    }
+
+    /// Writes back the eight scatterings `sc` of paths `i..i + 8` (at `at`, of weights
+    /// `w`): every lane, the paths that end too (they are compacted away unread), so no
+    /// branch follows the roulette's random outcome.
+    #[inline(always)]
+    pub fn write_scatter(
+        &mut self,
+        i: usize,
+        at: &SurfaceLanes,
+        w: V3<F8>,
+        sc: &ScatterLanes,
+        counts: &mut RayCounts,
+    ) {
+        counts.below_surface += u64::from((!sc.absorbed & sc.below).count());
+        let goes_on = !(sc.absorbed | sc.below);
+        self.w.set_lanes(i, w * sc.weight);
+        self.from.set_lanes(i, at.p);
+        self.pdf_brdf[i..i + LANES].copy_from_slice(&sc.pdf_brdf.0);
+        for k in 0..LANES {
+            self.alive[i + k] = goes_on.get(k);
+            self.ray[i + k] = Ray::new(sc.origin.lane(k), sc.dir.lane(k));
         }
     }
 
