@@ -214,7 +214,8 @@ pub(super) fn connect_light<S: Sampler, L: LobeLanes, const AREA: bool>(
         }
         let f = match lanes {
             Some(b) => b.eval_pdf(at.ns, at.wo, wi).0,
-            // Phong and Beckmann lane by lane: `EvalScattering` alone, as the scalar loop.
+            // BRDFs the lanes do not take (glossy lobes of two kinds, which `--microfacet`
+            // rules out) lane by lane: `EvalScattering` alone, as the scalar loop.
             None => V3::from_fn(|i| brdf[i].eval(at.ns.lane(i), at.wo.lane(i), wi.lane(i))),
         };
         (valid, point, f * radiance / prob * F8::splat(0.5))
