@@ -368,19 +368,26 @@ pub fn beckmann_sample<R: Real>(width: R, u: (R, R)) -> V3<R> {
     V3::new(sin * cos_p, sin * sin_p, cos)
 }
 
+/// The unit half vector of local directions `wo`, `wi`, on the upper side, and where it
+/// exists (`Vec3::try_normalize`: not where the sum's length is 0 or not finite); in
+/// lanes.
+#[inline(always)]
+fn upper_half_vector<R: Real>(wo: V3<R>, wi: V3<R>) -> (R::Mask, V3<R>) {
+    let zero = R::splat(0.0);
+    let sum = wo + wi;
+    let rcp = R::splat(1.0) / sum.length_squared().sqrt();
+    let some = rcp.is_finite() & rcp.gt(zero);
+    let h = sum * rcp;
+    (some, V3::select(h.z.lt(zero), -h, h))
+}
+
 /// The density of a normal drawn from `D(m) cos θm` (Phong, Beckmann; `d` its `D`) and
 /// mirrored ([`mirror`]) at `wi`, local unit directions: `D(h) cos θh / (4 |wo·h|)` with
 /// `h` the half vector on the upper side, 0 where there is none or `wo·h = 0`; in lanes.
 #[inline(always)]
 fn mirrored_normal_pdf<R: Real>(d: impl Fn(R, R) -> R, wo: V3<R>, wi: V3<R>) -> R {
     let zero = R::splat(0.0);
-    // The half vector (`Vec3::try_normalize`: none when the sum's length is 0 or not
-    // finite), on the upper side.
-    let sum = wo + wi;
-    let rcp = R::splat(1.0) / sum.length_squared().sqrt();
-    let some = rcp.is_finite() & rcp.gt(zero);
-    let h = sum * rcp;
-    let h = V3::select(h.z.lt(zero), -h, h);
+    let (some, h) = upper_half_vector(wo, wi);
     let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
     let wo_h = wo.dot(h);
     let pdf = d(cos, sin2) * cos / (R::splat(4.0) * wo_h.abs());
@@ -445,13 +452,7 @@ pub fn ggx_sample_visible<R: Real>(width: R, wo: V3<R>, u: (R, R)) -> V3<R> {
 #[inline(always)]
 pub fn ggx_pdf<R: Real>(width: R, wo: V3<R>, wi: V3<R>) -> R {
     let zero = R::splat(0.0);
-    // The half vector (`Vec3::try_normalize`: none when the sum's length is 0 or not
-    // finite), on the upper side.
-    let sum = wo + wi;
-    let rcp = R::splat(1.0) / sum.length_squared().sqrt();
-    let some = rcp.is_finite() & rcp.gt(zero);
-    let h = sum * rcp;
-    let h = V3::select(h.z.lt(zero), -h, h);
+    let (some, h) = upper_half_vector(wo, wi);
     let (cos, sin2) = (h.z, h.x * h.x + h.y * h.y);
     let wo_h = wo.dot(h);
     // D_wo(m) = G1(wo) (wo·m) D(m) / wo.z, times the mirror's 1 / (4 wo·m).
