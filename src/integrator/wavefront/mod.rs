@@ -38,7 +38,7 @@ use super::{PathTracer, RayCounts, Strategy, camera_sample};
 use crate::accel::COHERENT_BATCH;
 use crate::film::SurfaceSample;
 use crate::lanes::{F8, LANES, Real, V3, with_widest_isa};
-use crate::material::{Brdf, BrdfLanes, ExpLobeLanes, GgxLanes, SurfaceBrdf};
+use crate::material::{Brdf, BrdfLanes, ExpLobeLanes, GgxLanes, LobeLanes, SurfaceBrdf};
 use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use paths::Paths;
@@ -416,17 +416,10 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 done += LANES;
                 continue;
             }
-            let t = self.tracer;
-            let links = match t.strategy {
-                _ if glass => None,
-                Strategy::Mis => {
-                    lanes::connect_light::<S, _, false>(t, &at, surfaces, brdf.as_ref(), samplers)
-                }
-                Strategy::Explicit => {
-                    lanes::connect_light::<S, _, true>(t, &at, surfaces, brdf.as_ref(), samplers)
-                }
-                // No connection, no number drawn.
-                Strategy::Implicit => None,
+            let links = if glass {
+                None
+            } else {
+                self.connect_lanes(&at, surfaces, brdf.as_ref(), samplers)
             };
             match links {
                 Some(links) => shadows.push_lanes(&links, w, &paths.pixel[r.clone()]),
@@ -477,25 +470,36 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 let w = paths.w.lanes(i);
                 let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
                 let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
-                let t = self.tracer;
-                let links = match t.strategy {
-                    Strategy::Mis => {
-                        lanes::connect_light::<S, _, false>(t, &at, surfaces, Some(brdf), samplers)
-                    }
-                    Strategy::Explicit => {
-                        lanes::connect_light::<S, _, true>(t, &at, surfaces, Some(brdf), samplers)
-                    }
-                    Strategy::Implicit => None,
-                };
-                if let Some(links) = links {
+                if let Some(links) = self.connect_lanes(&at, surfaces, Some(brdf), samplers) {
                     shadows.push_lanes(&links, w, &paths.pixel[r.clone()]);
                 }
                 let bounce = &paths.bounce[r.clone()];
                 let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
-                let sc = lanes::scatter(t, &at, brdf, bounce, w, samplers);
+                let sc = lanes::scatter(self.tracer, &at, brdf, bounce, w, samplers);
                 paths.write_scatter(i, &at, w, &sc, counts);
             },
         )
+    }
+
+    /// `SampleLight` for eight paths in lanes ([`lanes::connect_light`], of the
+    /// strategy's kind); `None` where there is none to make (implicit paths, no lights),
+    /// no number drawn.
+    #[inline(always)]
+    fn connect_lanes<S: Sampler, L: LobeLanes>(
+        &self,
+        at: &lanes::SurfaceLanes,
+        surfaces: &[SurfaceBrdf; LANES],
+        brdf: Option<&BrdfLanes<L>>,
+        samplers: &mut [S; LANES],
+    ) -> Option<lanes::LinkLanes> {
+        let t = self.tracer;
+        match t.strategy {
+            Strategy::Mis => lanes::connect_light::<S, _, false>(t, at, surfaces, brdf, samplers),
+            Strategy::Explicit => {
+                lanes::connect_light::<S, _, true>(t, at, surfaces, brdf, samplers)
+            }
+            Strategy::Implicit => None,
+        }
     }
 
     /// `SampleLight` for path `i` alone.
