@@ -59,30 +59,50 @@ fn hit_in(ray: &Ray, t: f32, geom: u32, prim: u32, u: f32, v: f32) -> Option<Hit
 #[inline(always)]
 fn packet_lanes(rays: &[Ray]) -> ([[f32; 8]; 8], Valid8) {
     let mut f = [[0.0f32; 8]; 8];
-    for (j, r) in rays.iter().take(8).enumerate() {
-        let v = [
-            r.origin.x, r.origin.y, r.origin.z, r.dir.x, r.dir.y, r.dir.z, r.tmin, r.tmax,
+    if let Ok(r) = <&[Ray; 8]>::try_from(rays) {
+        // A full packet, row by row in registers: eight lanes stored whole.
+        let row = |field: fn(&Ray) -> f32| -> [f32; 8] { std::array::from_fn(|j| field(&r[j])) };
+        f = [
+            row(|r| r.origin.x),
+            row(|r| r.origin.y),
+            row(|r| r.origin.z),
+            row(|r| r.dir.x),
+            row(|r| r.dir.y),
+            row(|r| r.dir.z),
+            row(|r| r.tmin),
+            row(|r| r.tmax),
         ];
-        for (row, x) in f.iter_mut().zip(v) {
-            row[j] = x;
+    } else {
+        for (j, r) in rays.iter().take(8).enumerate() {
+            let v = [
+                r.origin.x, r.origin.y, r.origin.z, r.dir.x, r.dir.y, r.dir.z, r.tmin, r.tmax,
+            ];
+            for (row, x) in f.iter_mut().zip(v) {
+                row[j] = x;
+            }
         }
     }
-    let mut valid = Valid8::default();
-    for (j, lane) in valid.0.iter_mut().enumerate() {
-        let (o, d) = ([f[0][j], f[1][j], f[2][j]], [f[3][j], f[4][j], f[5][j]]);
+    // Lane-wise over the rows, without short cuts, so that it stays in vector registers:
+    // every component within Embree's bound (which NaN and infinities fail), a direction
+    // of non-zero length, `0 <= tmin < tmax`.
+    let mut ok: [bool; 8] = std::array::from_fn(|j| j < rays.len());
+    for row in &f[..6] {
+        for (ok, x) in ok.iter_mut().zip(row) {
+            *ok &= x.abs() <= EMBREE_FLT_LARGE;
+        }
+    }
+    for (j, ok) in ok.iter_mut().enumerate() {
+        let len2 = f[3][j] * f[3][j] + f[4][j] * f[4][j] + f[5][j] * f[5][j];
         let (tmin, tmax) = (f[6][j], f[7][j]);
-        let finite = o.iter().chain(&d).all(|x| x.is_finite());
-        let in_range = o.iter().chain(&d).all(|x| x.abs() <= EMBREE_FLT_LARGE);
-        let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-        let ok = j < rays.len() && finite && len2 > 0.0 && tmin >= 0.0 && tmin < tmax && in_range;
-        *lane = -i32::from(ok);
+        *ok &= (len2 > 0.0) & (tmin >= 0.0) & (tmin < tmax);
     }
     // The lanes Embree must not see hold zeros, as they did before it was told.
     for row in &mut f {
-        for (x, &v) in row.iter_mut().zip(&valid.0) {
-            *x = if v != 0 { *x } else { 0.0 };
+        for (x, &ok) in row.iter_mut().zip(&ok) {
+            *x = if ok { *x } else { 0.0 };
         }
     }
+    let valid = Valid8(ok.map(|ok| -i32::from(ok)));
     (f, valid)
 }
 
