@@ -289,18 +289,23 @@ mod tests {
         (got as f64 - want).abs() / spacing
     }
 
+    /// The largest [`ulps`] error of `f` against `reference` over `xs`, and where.
+    fn worst_ulps(
+        xs: impl Iterator<Item = f32>,
+        f: fn(f32) -> f32,
+        reference: fn(f64) -> f64,
+    ) -> (f64, f32) {
+        xs.map(|x| (ulps(f(x), reference(x as f64)), x))
+            .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
+    }
+
     #[test]
     fn exp_matches_libm_over_its_range() {
-        // Every 2^-10 step of [-87.3, 88.7] and the ends: the documented bound.
-        let mut worst = (0.0f64, 0.0f32);
-        let mut x = -87.3f32;
-        while x < 88.7 {
-            let e = ulps(exp(x), (x as f64).exp());
-            if e > worst.0 {
-                worst = (e, x);
-            }
-            x += 1.0 / 1024.0;
-        }
+        // Every 2^-10 step of [-87.3, 88.7]: the documented bound.
+        let xs = (0..)
+            .map(|i| -87.3f32 + i as f32 / 1024.0)
+            .take_while(|&x| x < 88.7);
+        let worst = worst_ulps(xs, exp, f64::exp);
         assert!(
             worst.0 < 1.0,
             "largest error {} ulp at {}",
@@ -322,18 +327,12 @@ mod tests {
     fn ln_matches_libm_over_the_floats() {
         // Every 2^-10 step of the exponent from the smallest subnormal to the largest
         // float: the documented bound.
-        let mut worst = (0.0f64, 0.0f32);
-        let mut k = -149.0f64;
-        while k < 128.0 {
-            let x = 2f64.powf(k) as f32;
-            if x > 0.0 && x.is_finite() {
-                let e = ulps(ln(x), (x as f64).ln());
-                if e > worst.0 {
-                    worst = (e, x);
-                }
-            }
-            k += 1.0 / 1024.0;
-        }
+        let xs = (0..)
+            .map(|i| -149.0f64 + f64::from(i) / 1024.0)
+            .take_while(|&k| k < 128.0)
+            .map(|k| 2f64.powf(k) as f32)
+            .filter(|x| *x > 0.0 && x.is_finite());
+        let worst = worst_ulps(xs, ln, f64::ln);
         assert!(
             worst.0 < 1.0,
             "largest error {} ulp at {:e}",
