@@ -8,9 +8,9 @@
 //!
 //! - A sample channel `v` (an f32) is stored as `round(v · 2^40)` (ties to even), exact for
 //!   `|v| ≥ 2^-17` and within half a quantum (4.5e-13) below that.
-//! - A channel with `|v| ≥ 2^55` ([`MAX_SAMPLE`](super::sums::MAX_SAMPLE), 3.6e16), or a NaN or infinite one, drops
-//!   the whole sample: it is not added and is counted (the pixel's mean is then over its
-//!   remaining samples). Each stored channel is then below 2^95 in magnitude; a film holds
+//! - A channel with `|v| ≥ 2^55` ([`MAX_SAMPLE`](super::sums::MAX_SAMPLE), 3.6e16), or a
+//!   NaN or infinite one, drops the whole sample: it is not added and is counted (the
+//!   pixel's mean is then over its remaining samples). Each stored channel is then below 2^95 in magnitude; a film holds
 //!   at most 2^32 passes (pass indices are `u32`), so every sum stays below 2^127 and an
 //!   `i128` cannot overflow. Merging films adds sums with checked arithmetic all the same.
 //! - The sums are kept per **error group**: a film of `K` groups ([`ErrorGroups`]: 1, the
@@ -20,7 +20,8 @@
 //!   estimate and keeps the Sobol sampler's points in one set.
 //! - With the surface layers (albedo, normal, depth), each sample also adds its first
 //!   visible surface's albedo, shading normal and depth, in the same fixed point (depth
-//!   clamped at [`MAX_SAMPLE`](super::sums::MAX_SAMPLE)), and the number of samples that hit a surface.
+//!   clamped at [`MAX_SAMPLE`](super::sums::MAX_SAMPLE)), and the number of samples that
+//!   hit a surface.
 //!
 //! That is 48 bytes per pixel and group (three `i128` sums): 48 with one group, 192 with
 //! four; 120 more with the surface layers; plus a sparse list of the pixels that had

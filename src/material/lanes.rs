@@ -1,9 +1,10 @@
 //! Eight surfaces' BRDFs in lanes: Lambertian, or glossy with a microfacet lobe (GGX's,
 //! or Beckmann's or Phong's, [`super::LobeLanes`]). Every formula is the scalar BRDF's
 //! own ([`lambertian_eval`], [`glossy_eval`], [`glossy_pdf`], the distributions' `D`,
-//! `G1`, sampling and density), so each lane gives the bits [`Brdf`](super::Brdf) gives that surface;
-//! what differs is only that the lanes evaluate both lobes and select. Glass is not in
-//! lanes ([`BrdfLanes::gather`] refuses it; the caller takes [`Brdf`](super::Brdf) path by path).
+//! `G1`, sampling and density), so each lane gives the bits [`Brdf`](super::Brdf) gives
+//! that surface; what differs is only that the lanes evaluate both lobes and select.
+//! Glass is not in lanes ([`BrdfLanes::gather`] refuses it; the caller takes
+//! [`Brdf`](super::Brdf) path by path).
 
 use super::microfacet::{GgxLanes, LobeLanes, mirror};
 use super::{

@@ -170,7 +170,8 @@ fn shuffle(i: u32, seed: u32) -> u32 {
     owen(i, seed)
 }
 
-/// The nested uniform shuffle (`shuffle`, the tests' reference) of the index whose bit reversal is `rindex` (precomputed once per sample).
+/// The nested uniform shuffle (`shuffle`, the tests' reference) of the index whose bit
+/// reversal is `rindex` (precomputed once per sample).
 #[inline(always)]
 fn shuffle_reversed<B: Bits>(rindex: B, seed: B) -> B {
     laine_karras(rindex, seed).reverse_bits()

@@ -88,7 +88,8 @@ fn light_shapes(scene: &crate::scene::Scene) -> Vec<u32> {
 
 /// Geometry mask bit of every shape that has no bit of its own.
 const COMMON_MASK: u32 = 1 << 31;
-/// Shapes [`Accel::occluded_except`](crate::accel::Accel::occluded_except) can skip through a mask bit of their own: bits 0–30.
+/// Shapes [`Accel::occluded_except`](crate::accel::Accel::occluded_except) can skip
+/// through a mask bit of their own: bits 0–30.
 const MAX_SKIPPABLE: usize = 31;
 
 /// The Embree version this build is linked against (`MAJOR.MINOR.PATCH`).
@@ -162,8 +163,9 @@ pub struct EmbreeAccel {
     scene: Scene,
     /// For each geometry id, its own mask bit (0: it has none and is never skipped).
     own_mask: Box<[u32]>,
-    /// Whether [`Accel::intersect_coherent`](crate::accel::Accel::intersect_coherent) traces packets (the library has native
-    /// 8-wide kernels for the device's instruction set).
+    /// Whether [`Accel::intersect_coherent`](crate::accel::Accel::intersect_coherent)
+    /// traces packets (the library has native 8-wide kernels for the device's
+    /// instruction set).
     packets: bool,
     /// The user geometries' data; Embree holds pointers into this boxed slice, whose
     /// elements never move. Never read from Rust, only kept alive.
