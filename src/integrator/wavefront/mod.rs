@@ -244,8 +244,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             };
             paths.w.set(k, w);
             paths.bounce[k] = 0;
-            paths.set_point(k, &p);
-            paths.wo.set(k, -ray.dir.normalize());
+            paths.set_point(k, &p, -ray.dir.normalize());
             k += 1;
         }
         paths.truncate(k);
@@ -301,8 +300,7 @@ impl<'t, 'a> Wavefront<'t, 'a> {
                 None => w,
             };
             paths.w.set(k, w);
-            paths.set_point(k, &p);
-            paths.wo.set(k, -ray.dir);
+            paths.set_point(k, &p, -ray.dir);
             paths.bounce[k] = bounce;
             k += 1;
         }

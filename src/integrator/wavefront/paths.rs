@@ -11,7 +11,8 @@ use crate::scene::{Hit, SurfacePoint};
 /// holds the x, y and z coordinates of paths `8b..8b + 8` as three runs of eight, so
 /// that the lanes of a run of eight paths load and store as whole vectors
 /// ([`Soa3::lanes`], [`Soa3::set_lanes`]) rather than gathered one path at a time, and a
-/// path's entry is one block look-up.
+/// path's entry is one block look-up. (The surface point's geometry and `wo` are one
+/// block of five, [`SurfaceLanes`].)
 pub(super) struct Soa3(Vec<V3<F8>>);
 
 impl Soa3 {
@@ -80,8 +81,9 @@ pub(super) struct PointTag {
 /// and by the surface stages themselves, which write the paths that go on to slots
 /// `0..k` as they go ([`Paths::keep_surface_path`]). An entry a stage does not keep may
 /// hold a stale value: every stage writes a field before a later one reads it. What the
-/// shading stage reads and writes in lanes (the surface point's geometry, `wo`, the
-/// path weight, the point left from) is stored a coordinate per array ([`Soa3`]).
+/// shading stage reads and writes in lanes (the surface point's geometry and `wo`, the
+/// path weight, the point left from) is stored eight paths to a block ([`Soa3`],
+/// [`SurfaceLanes`]).
 pub(super) struct Paths<S> {
     /// The pixel (index into the batch's row) the path adds to.
     pub pixel: Vec<u32>,
@@ -100,18 +102,15 @@ pub(super) struct Paths<S> {
     pub pdf_brdf: Vec<f32>,
     /// The surface point `ray` left from.
     pub from: Soa3,
-    /// The surface point the path is at ([`Paths::set_point`], [`Paths::point`]): its
-    /// position, normals and offset origin ([`SurfacePoint`]'s fields of those names),
-    /// and the rest.
-    p: Soa3,
-    ng: Soa3,
-    ns: Soa3,
-    origin: Soa3,
+    /// The surface point the path is at and the direction back along the ray that
+    /// reached it, unit `wo` ([`Paths::set_point`], [`Paths::point`], [`Paths::wo`]):
+    /// its position, normals and offset origin ([`SurfacePoint`]'s fields of those
+    /// names) and `wo`, eight paths to a block, all five in one block so that a surface
+    /// stage's write is one block look-up; and the rest.
+    at: Vec<SurfaceLanes>,
     tag: Vec<PointTag>,
     /// Its BRDF.
     pub brdf: Vec<SurfaceBrdf>,
-    /// The direction back along `ray`, unit.
-    pub wo: Soa3,
     /// In the shading stage: false once the path has ended (removed by
     /// [`Paths::compact_rays`]).
     pub alive: Vec<bool>,
@@ -129,13 +128,9 @@ impl<S> Paths<S> {
             bounce: Vec::with_capacity(n),
             pdf_brdf: Vec::with_capacity(n),
             from: Soa3::with_capacity(n),
-            p: Soa3::with_capacity(n),
-            ng: Soa3::with_capacity(n),
-            ns: Soa3::with_capacity(n),
-            origin: Soa3::with_capacity(n),
+            at: Vec::with_capacity(n.div_ceil(LANES)),
             tag: Vec::with_capacity(n),
             brdf: Vec::with_capacity(n),
-            wo: Soa3::with_capacity(n),
             alive: Vec::with_capacity(n),
         }
     }
@@ -166,25 +161,37 @@ impl<S> Paths<S> {
     /// Path `i`'s surface point.
     #[inline(always)]
     pub fn point(&self, i: usize) -> SurfacePoint {
-        let tag = self.tag[i];
+        let (at, j, tag) = (&self.at[i / LANES], i % LANES, self.tag[i]);
         SurfacePoint {
-            p: self.p.get(i),
-            ng: self.ng.get(i),
-            ns: self.ns.get(i),
+            p: at.p.lane(j),
+            ng: at.ng.lane(j),
+            ns: at.ns.lane(j),
             material: tag.material,
             geom: tag.geom,
             front: tag.front,
-            origin: self.origin.get(i),
+            origin: at.origin.lane(j),
         }
     }
 
-    /// Sets path `i`'s surface point.
+    /// Path `i`'s `wo`.
     #[inline(always)]
-    pub fn set_point(&mut self, i: usize, q: &SurfacePoint) {
-        self.p.set(i, q.p);
-        self.ng.set(i, q.ng);
-        self.ns.set(i, q.ns);
-        self.origin.set(i, q.origin);
+    pub fn wo(&self, i: usize) -> Vec3 {
+        self.at[i / LANES].wo.lane(i % LANES)
+    }
+
+    /// Sets path `i`'s surface point and `wo`.
+    #[inline(always)]
+    pub fn set_point(&mut self, i: usize, q: &SurfacePoint, wo: Vec3) {
+        let (at, j) = (&mut self.at[i / LANES], i % LANES);
+        for (v, q) in [
+            (&mut at.p, q.p),
+            (&mut at.ng, q.ng),
+            (&mut at.ns, q.ns),
+            (&mut at.origin, q.origin),
+            (&mut at.wo, wo),
+        ] {
+            (v.x.0[j], v.y.0[j], v.z.0[j]) = (q.x, q.y, q.z);
+        }
         self.tag[i] = PointTag {
             material: q.material,
             geom: q.geom,
@@ -192,16 +199,12 @@ impl<S> Paths<S> {
         };
     }
 
-    /// The surface points of paths `i..i + 8` and their `wo`, in lanes.
+    /// The surface points of paths `i..i + 8` and their `wo`, in lanes, `i` a multiple
+    /// of 8.
     #[inline(always)]
     pub fn surface_lanes(&self, i: usize) -> SurfaceLanes {
-        SurfaceLanes {
-            p: self.p.lanes(i),
-            ns: self.ns.lanes(i),
-            ng: self.ng.lanes(i),
-            origin: self.origin.lanes(i),
-            wo: self.wo.lanes(i),
-        }
+        debug_assert_eq!(i % LANES, 0);
+        self.at[i / LANES]
     }
 
     /// Live paths (after the last compaction).
@@ -268,12 +271,10 @@ impl<S> Paths<S> {
         self.bounce.resize(n, 0);
         self.pdf_brdf.resize(n, 0.0);
         self.from.resize(n, Vec3::ZERO);
-        for a in [&mut self.p, &mut self.ng, &mut self.ns, &mut self.origin] {
-            a.resize(n, Vec3::ZERO);
-        }
+        self.at
+            .resize(n.div_ceil(LANES), SurfaceLanes::splat(Vec3::ZERO));
         self.tag.resize(n, PointTag::default());
         self.brdf.resize(n, SurfaceBrdf::default());
-        self.wo.resize(n, Vec3::ZERO);
         self.alive.resize(n, true);
     }
 
@@ -292,12 +293,9 @@ impl<S> Paths<S> {
         self.bounce.truncate(k);
         self.pdf_brdf.truncate(k);
         self.from.truncate(k);
-        for a in [&mut self.p, &mut self.ng, &mut self.ns, &mut self.origin] {
-            a.truncate(k);
-        }
+        self.at.truncate(k.div_ceil(LANES));
         self.tag.truncate(k);
         self.brdf.truncate(k);
-        self.wo.truncate(k);
         self.alive.truncate(k);
     }
 }

@@ -135,7 +135,7 @@ impl Wavefront<'_, '_> {
     fn connect_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, shadows: &mut Shadows) {
         let link = self.tracer.connect_light(
             &paths.point(i),
-            paths.wo.get(i),
+            paths.wo(i),
             &paths.brdf[i],
             &mut paths.sampler[i],
         );
@@ -157,7 +157,7 @@ impl Wavefront<'_, '_> {
             let w = paths.w.get(i);
             let scatter = self.tracer.scatter(
                 &p,
-                paths.wo.get(i),
+                paths.wo(i),
                 &paths.brdf[i],
                 paths.bounce[i],
                 w,
