@@ -22,9 +22,7 @@ use crate::math::{Ray, Vec3};
 use crate::sampler::Sampler;
 use crate::scene::{SphereLight, SurfacePoint};
 
-/// Eight surface points and their `wo`, in lanes: the block that
-/// [`super::paths::Paths`] stores them in ([`super::paths::Paths::surface_lanes`]).
-#[derive(Clone, Copy)]
+/// Eight surface points and their `wo`, in lanes ([`super::paths::Paths::surface_lanes`]).
 pub(super) struct SurfaceLanes {
     pub p: V3<F8>,
     pub ns: V3<F8>,
@@ -34,18 +32,6 @@ pub(super) struct SurfaceLanes {
 }
 
 impl SurfaceLanes {
-    /// `v` in every coordinate of every lane.
-    pub fn splat(v: Vec3) -> Self {
-        let v = V3::splat(v);
-        SurfaceLanes {
-            p: v,
-            ns: v,
-            ng: v,
-            origin: v,
-            wo: v,
-        }
-    }
-
     /// Where a ray leaving in `dir` starts ([`SurfacePoint::spawn_origin`]).
     #[inline(always)]
     fn spawn_origin(&self, dir: V3<F8>) -> V3<F8> {

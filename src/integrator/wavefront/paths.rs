@@ -4,7 +4,7 @@ use super::super::RayCounts;
 use super::lanes::{ScatterLanes, SurfaceLanes};
 use crate::lanes::{F8, LANES, V3};
 use crate::material::SurfaceBrdf;
-use crate::math::{Ray, Vec3};
+use crate::math::{Ray, Vec3, offset_ray_origin, offset_ray_origin_lanes};
 use crate::scene::{Hit, SurfacePoint};
 
 /// A 3-vector per path, stored eight paths to a block as Embree's packets are: block `b`
@@ -12,7 +12,7 @@ use crate::scene::{Hit, SurfacePoint};
 /// that the lanes of a run of eight paths load and store as whole vectors
 /// ([`Soa3::lanes`], [`Soa3::set_lanes`]) rather than gathered one path at a time, and a
 /// path's entry is one block look-up. (The surface point's geometry and `wo` are one
-/// block of five, [`SurfaceLanes`].)
+/// block of four, [`PointBlock`].)
 pub(super) struct Soa3(Vec<V3<F8>>);
 
 impl Soa3 {
@@ -66,6 +66,19 @@ impl Soa3 {
     }
 }
 
+/// The surface points of eight paths and their `wo`, as [`Soa3`]'s blocks are: all four
+/// in one block, so that a surface stage's write is one block look-up. The offset
+/// origin is not stored: the shading stage computes it in lanes from `p` and `ng`
+/// ([`Paths::surface_lanes`]), as [`Scene::surface`](crate::scene::Scene::surface) does
+/// for one point, so the surface stages skip its scalar arithmetic.
+#[derive(Clone, Copy)]
+struct PointBlock {
+    p: V3<F8>,
+    ns: V3<F8>,
+    ng: V3<F8>,
+    wo: V3<F8>,
+}
+
 /// What a path's surface point holds besides its geometry (kept a coordinate per
 /// array): the shape and material hit, and the side.
 #[derive(Clone, Copy, Default)]
@@ -104,10 +117,9 @@ pub(super) struct Paths<S> {
     pub from: Soa3,
     /// The surface point the path is at and the direction back along the ray that
     /// reached it, unit `wo` ([`Paths::set_point`], [`Paths::point`], [`Paths::wo`]):
-    /// its position, normals and offset origin ([`SurfacePoint`]'s fields of those
-    /// names) and `wo`, eight paths to a block, all five in one block so that a surface
-    /// stage's write is one block look-up; and the rest.
-    at: Vec<SurfaceLanes>,
+    /// its position and normals ([`SurfacePoint`]'s fields of those names) and `wo`,
+    /// eight paths to a block; and the rest.
+    at: Vec<PointBlock>,
     tag: Vec<PointTag>,
     /// Its BRDF.
     pub brdf: Vec<SurfaceBrdf>,
@@ -162,14 +174,15 @@ impl<S> Paths<S> {
     #[inline(always)]
     pub fn point(&self, i: usize) -> SurfacePoint {
         let (at, j, tag) = (&self.at[i / LANES], i % LANES, self.tag[i]);
+        let (p, ng) = (at.p.lane(j), at.ng.lane(j));
         SurfacePoint {
-            p: at.p.lane(j),
-            ng: at.ng.lane(j),
+            p,
+            ng,
             ns: at.ns.lane(j),
             material: tag.material,
             geom: tag.geom,
             front: tag.front,
-            origin: at.origin.lane(j),
+            origin: offset_ray_origin(p, ng),
         }
     }
 
@@ -179,7 +192,8 @@ impl<S> Paths<S> {
         self.at[i / LANES].wo.lane(i % LANES)
     }
 
-    /// Sets path `i`'s surface point and `wo`.
+    /// Sets path `i`'s surface point (all but its offset origin, which is computed again
+    /// from `p` and `ng` where it is read) and `wo`.
     #[inline(always)]
     pub fn set_point(&mut self, i: usize, q: &SurfacePoint, wo: Vec3) {
         let (at, j) = (&mut self.at[i / LANES], i % LANES);
@@ -187,7 +201,6 @@ impl<S> Paths<S> {
             (&mut at.p, q.p),
             (&mut at.ng, q.ng),
             (&mut at.ns, q.ns),
-            (&mut at.origin, q.origin),
             (&mut at.wo, wo),
         ] {
             (v.x.0[j], v.y.0[j], v.z.0[j]) = (q.x, q.y, q.z);
@@ -200,11 +213,18 @@ impl<S> Paths<S> {
     }
 
     /// The surface points of paths `i..i + 8` and their `wo`, in lanes, `i` a multiple
-    /// of 8.
+    /// of 8; the offset origins computed in lanes.
     #[inline(always)]
     pub fn surface_lanes(&self, i: usize) -> SurfaceLanes {
         debug_assert_eq!(i % LANES, 0);
-        self.at[i / LANES]
+        let at = self.at[i / LANES];
+        SurfaceLanes {
+            p: at.p,
+            ns: at.ns,
+            ng: at.ng,
+            origin: offset_ray_origin_lanes(at.p, at.ng),
+            wo: at.wo,
+        }
     }
 
     /// Live paths (after the last compaction).
@@ -271,8 +291,14 @@ impl<S> Paths<S> {
         self.bounce.resize(n, 0);
         self.pdf_brdf.resize(n, 0.0);
         self.from.resize(n, Vec3::ZERO);
-        self.at
-            .resize(n.div_ceil(LANES), SurfaceLanes::splat(Vec3::ZERO));
+        let zero = V3::splat(Vec3::ZERO);
+        let block = PointBlock {
+            p: zero,
+            ns: zero,
+            ng: zero,
+            wo: zero,
+        };
+        self.at.resize(n.div_ceil(LANES), block);
         self.tag.resize(n, PointTag::default());
         self.brdf.resize(n, SurfaceBrdf::default());
         self.alive.resize(n, true);
