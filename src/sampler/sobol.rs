@@ -18,11 +18,12 @@
 //!
 //! Both scrambles are Laine–Karras style hashes (the constants of Vegdahl 2021, "Building
 //! a better LK hash"); the seeds of a slot come from a hash of (seed, pixel) and a cheap
-//! multiply-xorshift round with the slot number. A 1-D draw is the first coordinate of its slot's 2-D point (a scrambled van der
-//! Corput sequence in shuffled order). The index is bit-reversed once per sample and
-//! reversals that cancel are left out; dimension 1 comes from four byte tables built at
-//! compile time. A 2-D draw costs one 64-bit hash, three LK hashes, three bit reversals
-//! and four table look-ups — no loops, no allocation.
+//! multiply-xorshift round with the slot number. A 1-D draw is the first coordinate of
+//! its slot's 2-D point (a scrambled van der Corput sequence in shuffled order). The
+//! index is bit-reversed once per sample and reversals that cancel are left out;
+//! dimension 1 is five shift-mask-XOR steps (`sobol_dim1_reversed`). A 2-D draw costs one
+//! 64-bit hash, three LK hashes and three bit reversals — no loops, no tables, no
+//! allocation.
 
 use super::{Sampler, key, unit_f32};
 use crate::lanes::{Bits, F8, U8};
@@ -185,7 +186,9 @@ fn owen_dim0<B: Bits>(i: B, seed: B) -> B {
 }
 
 /// Generator matrix columns of Sobol dimension 1 (primitive polynomial x + 1): the
-/// Pascal matrix mod 2, `v_0 = 2^31`, `v_k = v_{k−1} ^ (v_{k−1} >> 1)`.
+/// Pascal matrix mod 2, `v_0 = 2^31`, `v_k = v_{k−1} ^ (v_{k−1} >> 1)` (the tests'
+/// definition of the dimension).
+#[cfg(test)]
 const fn dim1_directions() -> [u32; 32] {
     let mut v = [0u32; 32];
     v[0] = 1 << 31;
@@ -197,31 +200,6 @@ const fn dim1_directions() -> [u32; 32] {
     v
 }
 
-/// `TABLES[b][byte]`: the XOR of the direction numbers selected by `byte` at bits
-/// `8b..8b+8` of the index, bit-reversed.
-const TABLES: [[u32; 256]; 4] = {
-    let v = dim1_directions();
-    let mut t = [[0u32; 256]; 4];
-    let mut b = 0;
-    while b < 4 {
-        let mut byte = 0;
-        while byte < 256 {
-            let mut x = 0u32;
-            let mut bit = 0;
-            while bit < 8 {
-                if byte & (1 << bit) != 0 {
-                    x ^= v[8 * b + bit];
-                }
-                bit += 1;
-            }
-            t[b][byte] = x.reverse_bits();
-            byte += 1;
-        }
-        b += 1;
-    }
-    t
-};
-
 /// Sobol dimension 1 of point `i`, as 0.32 fixed point.
 #[cfg(test)]
 fn sobol_dim1(i: u32) -> u32 {
@@ -229,15 +207,29 @@ fn sobol_dim1(i: u32) -> u32 {
 }
 
 /// Sobol dimension 1 of point `i`, bit-reversed (what the Owen scramble hashes).
+///
+/// Column `k` of the Pascal matrix has bit `31 − j` set where `C(k, j)` is odd, which by
+/// Lucas's theorem is where the bits of `j` are a subset of those of `k`. So bit `j` of
+/// the reversed result is the XOR of the index bits `i_k` over every `k` whose bits
+/// contain `j`'s: a superset sum over the five bits of a bit position, done one position
+/// bit at a time (bits whose position has bit `d` clear take the bit `2^d` above them).
+/// Five shifts, masks and XORs, in lanes, instead of four table look-ups per lane.
 #[inline(always)]
 fn sobol_dim1_reversed<B: Bits>(i: B) -> B {
-    i.map(|i| {
-        let b = i.to_le_bytes();
-        TABLES[0][b[0] as usize]
-            ^ TABLES[1][b[1] as usize]
-            ^ TABLES[2][b[2] as usize]
-            ^ TABLES[3][b[3] as usize]
-    })
+    let mut x = i;
+    for (d, mask) in [
+        0x5555_5555,
+        0x3333_3333,
+        0x0f0f_0f0f,
+        0x00ff_00ff,
+        0x0000_ffff,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        x = x ^ (x.shr(1 << d) & B::splat(mask));
+    }
+    x
 }
 
 #[cfg(test)]

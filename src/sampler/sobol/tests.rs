@@ -13,9 +13,19 @@ fn sobol_dim1_by_bits(i: u32) -> u32 {
 }
 
 #[test]
-fn dimension_1_tables_match_the_definition() {
-    for i in (0..70_000u32).chain([u32::MAX, 0x8000_0000, 0x1234_5678]) {
-        assert_eq!(sobol_dim1(i), sobol_dim1_by_bits(i), "index {i}");
+fn dimension_1_matches_the_definition() {
+    let hashed = (0..200_000u64).map(|k| mix64(k) as u32);
+    for i in (0..70_000u32)
+        .chain([u32::MAX, 0x8000_0000, 0x1234_5678])
+        .chain(hashed)
+    {
+        assert_eq!(sobol_dim1(i), sobol_dim1_by_bits(i), "index {i:#x}");
+    }
+    // In lanes, each lane as one index.
+    let lanes = U8::from_fn(|j| 0x9e37_79b9u32.wrapping_mul(j as u32 + 1));
+    let r = sobol_dim1_reversed(lanes);
+    for j in 0..8 {
+        assert_eq!(r.0[j], sobol_dim1_reversed(lanes.0[j]), "lane {j}");
     }
     // The published direction numbers of Sobol dimension 1 (Burley 2020, listing 1).
     assert_eq!(
