@@ -78,6 +78,14 @@ impl std::str::FromStr for ErrorGroups {
 /// float-to-i128 conversion.
 #[inline]
 pub(super) fn to_fixed(v: f32) -> i128 {
+    // Radiance samples are nearly all below 2^11: then |v · 2^40| < 2^51 is exact in
+    // f64, and adding and subtracting 1.5 · 2^52 (whose ulp is 1) rounds it to an
+    // integer, ties to even — a few instructions instead of the bit surgery below.
+    if v.abs() < 2048.0 {
+        const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+        let x = f64::from(v) * (1u64 << 40) as f64;
+        return i128::from(((x + ROUND) - ROUND) as i64);
+    }
     let bits = v.to_bits();
     let exp = ((bits >> 23) & 0xff) as i32;
     let frac = bits & 0x7f_ffff;
