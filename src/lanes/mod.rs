@@ -63,8 +63,6 @@ pub trait Bits:
     fn eq(self, o: Self) -> Self::Mask;
     /// `t` where `m`, else `f`.
     fn select(m: Self::Mask, t: Self, f: Self) -> Self;
-    /// `f` of every lane (a table look-up, say: no vector instruction does it).
-    fn map(self, f: impl Fn(u32) -> u32) -> Self;
 }
 
 /// A floating-point lane type: `f32` (one lane) or [`F8`].
@@ -180,10 +178,6 @@ impl Bits for u32 {
     #[inline(always)]
     fn select(m: bool, t: Self, f: Self) -> Self {
         if m { t } else { f }
-    }
-    #[inline(always)]
-    fn map(self, f: impl Fn(u32) -> u32) -> Self {
-        f(self)
     }
 }
 

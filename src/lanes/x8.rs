@@ -166,10 +166,6 @@ impl Bits for U8 {
     fn select(m: M8, t: Self, f: Self) -> Self {
         U8(from_fn(|i| (t.0[i] & m.0[i]) | (f.0[i] & !m.0[i])))
     }
-    #[inline(always)]
-    fn map(self, f: impl Fn(u32) -> u32) -> Self {
-        U8(from_fn(|i| f(self.0[i])))
-    }
 }
 
 impl Real for F8 {
