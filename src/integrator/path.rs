@@ -87,7 +87,14 @@ impl<'a> PathTracer<'a> {
     /// from ([`SurfaceBrdf::facing`]).
     #[inline]
     pub(super) fn brdf_at(&self, p: &SurfacePoint) -> SurfaceBrdf {
-        self.brdfs[p.material as usize].facing(p.front)
+        self.brdf_of(p.material).facing(p.front)
+    }
+
+    /// Material `material`'s BRDF as seen from the outside (glass from the inside takes
+    /// [`SurfaceBrdf::facing`]; the other BRDFs are two-sided).
+    #[inline(always)]
+    pub(super) fn brdf_of(&self, material: u32) -> &SurfaceBrdf {
+        &self.brdfs[material as usize]
     }
 
     /// Beer's law for the segment of `length` that ended at `p`: `Kt^length` when `p` was

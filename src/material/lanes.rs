@@ -33,13 +33,13 @@ impl<L: LobeLanes> BrdfLanes<L> {
     /// The lanes of eight BRDFs; `None` if a glossy one has a lobe of another kind than
     /// `L`'s, or one is glass.
     #[inline(always)]
-    pub fn gather(brdf: &[SurfaceBrdf; 8]) -> Option<Self> {
+    pub fn gather(brdf: &[&SurfaceBrdf; 8]) -> Option<Self> {
         let mut kd = [Vec3::ZERO; 8];
         let mut ks = [Vec3::ZERO; 8];
         let mut dist: [Option<&Distribution>; 8] = [None; 8];
         let mut p = [0.0f32; 8];
         for i in 0..8 {
-            match &brdf[i] {
+            match brdf[i] {
                 SurfaceBrdf::Diffuse(l) => kd[i] = l.kd,
                 SurfaceBrdf::Glossy(g) => {
                     (kd[i], ks[i], p[i]) = (g.kd, g.ks, g.p_specular);

@@ -77,7 +77,7 @@ pub(super) struct ScatterLanes {
 /// takes them (`lanes`), else lane by lane through [`Brdf`].
 #[inline(always)]
 fn eval_pdf<L: LobeLanes>(
-    brdf: &[SurfaceBrdf; 8],
+    brdf: &[&SurfaceBrdf; 8],
     lanes: Option<&BrdfLanes<L>>,
     at: &SurfaceLanes,
     wi: V3<F8>,
@@ -193,7 +193,7 @@ fn links(
 pub(super) fn connect_light<S: Sampler, L: LobeLanes, const AREA: bool>(
     t: &PathTracer<'_>,
     at: &SurfaceLanes,
-    brdf: &[SurfaceBrdf; 8],
+    brdf: &[&SurfaceBrdf; 8],
     lanes: Option<&BrdfLanes<L>>,
     samplers: &mut [S; 8],
 ) -> Option<LinkLanes> {

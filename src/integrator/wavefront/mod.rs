@@ -237,7 +237,6 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             }
             let w = paths.w.get(i);
             paths.keep_surface_path(i, k);
-            paths.brdf[k] = t.brdf_at(&p);
             let w = match t.medium(&p, hit.t * ray.dir.length()) {
                 Some(a) => w * a,
                 None => w,
@@ -294,7 +293,6 @@ impl<'t, 'a> Wavefront<'t, 'a> {
             let (ray, w) = (paths.ray[i], paths.w.get(i));
             let p = t.scene.surface(&ray, &hit);
             paths.keep_surface_path(i, k);
-            paths.brdf[k] = t.brdf_at(&p);
             let w = match t.medium(&p, hit.t * ray.dir.length()) {
                 Some(a) => w * a,
                 None => w,

@@ -3,7 +3,6 @@
 use super::super::RayCounts;
 use super::lanes::{ScatterLanes, SurfaceLanes};
 use crate::lanes::{F8, LANES, V3};
-use crate::material::SurfaceBrdf;
 use crate::math::{Ray, Vec3, offset_ray_origin, offset_ray_origin_lanes};
 use crate::scene::{Hit, SurfacePoint};
 
@@ -123,8 +122,6 @@ pub(super) struct Paths<S> {
     /// eight paths to a block; and the rest.
     at: Vec<PointBlock>,
     tag: Vec<PointTag>,
-    /// Its BRDF.
-    pub brdf: Vec<SurfaceBrdf>,
     /// In the shading stage: false once the path has ended (removed by
     /// [`Paths::compact_rays`]).
     pub alive: Vec<bool>,
@@ -144,7 +141,6 @@ impl<S> Paths<S> {
             from: Soa3::with_capacity(n),
             at: Vec::with_capacity(n.div_ceil(LANES)),
             tag: Vec::with_capacity(n),
-            brdf: Vec::with_capacity(n),
             alive: Vec::with_capacity(n),
         }
     }
@@ -186,6 +182,15 @@ impl<S> Paths<S> {
             front: tag.front,
             origin: offset_ray_origin(p, ng),
         }
+    }
+
+    /// The material of path `i`'s surface point (its BRDF is the material's, glass
+    /// seen from the side the point's `front` says, [`PathTracer::brdf_at`]).
+    ///
+    /// [`PathTracer::brdf_at`]: super::super::PathTracer::brdf_at
+    #[inline(always)]
+    pub fn material(&self, i: usize) -> u32 {
+        self.tag[i].material
     }
 
     /// Path `i`'s `wo`.
@@ -238,7 +243,7 @@ impl<S> Paths<S> {
     /// keep their order. Entries are copied down over the ended paths (the sampler, not
     /// `Copy`, is swapped), only what the extension query and the next surface stage
     /// read: the pixel, sampler, path weight, bounce, extension ray, its BRDF density and
-    /// the point it leaves (the surface point, its BRDF, `wo` and the hit are written
+    /// the point it leaves (the surface point, its material, `wo` and the hit are written
     /// again before they are read).
     #[inline(always)]
     pub fn compact_rays(&mut self) {
@@ -302,7 +307,6 @@ impl<S> Paths<S> {
         };
         self.at.resize(n.div_ceil(LANES), block);
         self.tag.resize(n, PointTag::default());
-        self.brdf.resize(n, SurfaceBrdf::default());
         self.alive.resize(n, true);
     }
 
@@ -323,7 +327,6 @@ impl<S> Paths<S> {
         self.from.truncate(k);
         self.at.truncate(k.div_ceil(LANES));
         self.tag.truncate(k);
-        self.brdf.truncate(k);
         self.alive.truncate(k);
     }
 }

@@ -30,7 +30,7 @@ impl Wavefront<'_, '_> {
             let r = done..done + LANES;
             let at = paths.surface_lanes(done);
             let w = paths.w.lanes(done);
-            let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+            let surfaces = &self.brdfs(paths, done);
             let brdf = BrdfLanes::<GgxLanes>::gather(surfaces);
             let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
             // Glass connects through its surface too, and not at all when smooth: path by
@@ -96,7 +96,7 @@ impl Wavefront<'_, '_> {
                 let r = i..i + LANES;
                 let at = paths.surface_lanes(i);
                 let w = paths.w.lanes(i);
-                let surfaces: &[SurfaceBrdf; LANES] = paths.brdf[r.clone()].try_into().unwrap();
+                let surfaces = &self.brdfs(paths, i);
                 let samplers: &mut [S; LANES] = (&mut paths.sampler[r.clone()]).try_into().unwrap();
                 if let Some(links) = self.connect_lanes(&at, surfaces, Some(brdf), samplers) {
                     shadows.push_lanes(&links, w, &paths.pixel[r.clone()]);
@@ -109,6 +109,15 @@ impl Wavefront<'_, '_> {
         )
     }
 
+    /// The BRDFs of paths `i..i + 8`, their materials' (as seen from outside: glass,
+    /// which depends on the side, is shaded path by path, [`PathTracer::brdf_at`]).
+    ///
+    /// [`PathTracer::brdf_at`]: super::super::PathTracer::brdf_at
+    #[inline(always)]
+    fn brdfs<'s, S>(&'s self, paths: &Paths<S>, i: usize) -> [&'s SurfaceBrdf; LANES] {
+        std::array::from_fn(|j| self.tracer.brdf_of(paths.material(i + j)))
+    }
+
     /// `SampleLight` for eight paths in lanes ([`lanes::connect_light`], of the
     /// strategy's kind); `None` where there is none to make (implicit paths, no lights),
     /// no number drawn.
@@ -116,7 +125,7 @@ impl Wavefront<'_, '_> {
     fn connect_lanes<S: Sampler, L: LobeLanes>(
         &self,
         at: &lanes::SurfaceLanes,
-        surfaces: &[SurfaceBrdf; LANES],
+        surfaces: &[&SurfaceBrdf; LANES],
         brdf: Option<&BrdfLanes<L>>,
         samplers: &mut [S; LANES],
     ) -> Option<lanes::LinkLanes> {
@@ -133,10 +142,11 @@ impl Wavefront<'_, '_> {
     /// `SampleLight` for path `i` alone.
     #[inline(always)]
     fn connect_one<S: Sampler>(&self, paths: &mut Paths<S>, i: usize, shadows: &mut Shadows) {
+        let p = paths.point(i);
         let link = self.tracer.connect_light(
-            &paths.point(i),
+            &p,
             paths.wo(i),
-            &paths.brdf[i],
+            &self.tracer.brdf_at(&p),
             &mut paths.sampler[i],
         );
         if let Some(link) = link {
@@ -158,7 +168,7 @@ impl Wavefront<'_, '_> {
             let scatter = self.tracer.scatter(
                 &p,
                 paths.wo(i),
-                &paths.brdf[i],
+                &self.tracer.brdf_at(&p),
                 paths.bounce[i],
                 w,
                 &mut paths.sampler[i],
