@@ -90,6 +90,18 @@ impl V3<F8> {
     pub fn lane(self, i: usize) -> Vec3 {
         Vec3::new(self.x.0[i], self.y.0[i], self.z.0[i])
     }
+
+    /// Lane `i` of lanes held in memory (a path array's block, a stage's results),
+    /// read in place. [`V3::lane`] takes the lanes by value, which for lanes in
+    /// memory copies all 24 floats before reading three (callgrind, the bundled scene:
+    /// 0.6 % of its instructions where the surface stages read path weights, 1.2 %
+    /// where the shadow rays are read out of the light connections); for lanes in
+    /// registers it is the cheaper one (reading the extension rays out of the
+    /// scattering's lanes this way cost 3.6 %, every lane by reference 2.8 %).
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> Vec3 {
+        Vec3::new(self.x.0[i], self.y.0[i], self.z.0[i])
+    }
 }
 
 impl From<Vec3> for V3<f32> {

@@ -54,8 +54,8 @@ impl LinkLanes {
     #[inline(always)]
     pub fn shadow(&self, i: usize) -> Ray {
         Ray::segment(
-            self.origin.lane(i),
-            self.dir.lane(i),
+            self.origin.at(i),
+            self.dir.at(i),
             0.0,
             1.0 - SHADOW_RAY_SHRINK,
         )

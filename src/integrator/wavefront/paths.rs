@@ -18,7 +18,7 @@ impl Soa3 {
     /// Entry `i`.
     #[inline(always)]
     pub fn get(&self, i: usize) -> Vec3 {
-        self.0[i / LANES].lane(i % LANES)
+        self.0[i / LANES].at(i % LANES)
     }
 
     /// Sets entry `i`.
@@ -171,12 +171,12 @@ impl<S> Paths<S> {
     /// Path `i`'s surface point.
     #[inline(always)]
     pub fn point(&self, i: usize) -> SurfacePoint {
-        let (at, j, tag) = (&self.at[i / LANES], i % LANES, self.tag[i]);
-        let (p, ng) = (at.p.lane(j), at.ng.lane(j));
+        let (b, j, tag) = (&self.at[i / LANES], i % LANES, self.tag[i]);
+        let (p, ng) = (b.p.at(j), b.ng.at(j));
         SurfacePoint {
             p,
             ng,
-            ns: at.ns.lane(j),
+            ns: b.ns.at(j),
             material: tag.material,
             geom: tag.geom,
             front: tag.front,
@@ -196,7 +196,7 @@ impl<S> Paths<S> {
     /// Path `i`'s `wo`.
     #[inline(always)]
     pub fn wo(&self, i: usize) -> Vec3 {
-        self.at[i / LANES].wo.lane(i % LANES)
+        self.at[i / LANES].wo.at(i % LANES)
     }
 
     /// Sets path `i`'s surface point (all but its offset origin, which is computed again
